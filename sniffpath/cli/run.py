@@ -1,0 +1,43 @@
+"""``sniffpath run``: the main job that ``make run`` starts.
+
+It runs the furthest the product goes on the embedded SQLite database and a demo
+layout. Today: write the demo layout (the study's pipe-bend demonstrator) into the
+data folder, validate it and print its summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from sniffpath.cli.output import progress
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run",
+        help="the main job: demo layout on the embedded database (what `make run` starts)",
+        description="Prepare the data folder, load the demo layout and run the pipeline as far as it goes.",
+    )
+    p.add_argument("--data-dir", default="data", help="folder for the SQLite database and demo files (default: ./data)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from planner.catalog_file import builtin_catalog
+    from planner.examples import paper_bend
+    from planner.layout_io import load_layout
+    from planner.model import check_fitting_types, resolve_layout, summary
+
+    data_dir = Path(args.data_dir)
+    data_dir.mkdir(parents=True, exist_ok=True)
+    demo = data_dir / "demo-layout.json"
+    demo.write_text(json.dumps(paper_bend(), indent=1) + "\n", encoding="utf-8")
+    progress(f"demo layout: {demo}")
+    layout = resolve_layout(load_layout(demo))
+    check_fitting_types(layout, builtin_catalog())
+    info = summary(layout)
+    print(f"layout '{info['name']}' is valid: {info['pipes']} pipes, {info['fittings']} fittings")
+    print(json.dumps(info, indent=2))
+    return 0
