@@ -1,0 +1,199 @@
+"""The plan: one continuous trajectory of probe poses, its segments and its order.
+
+The in-memory :class:`Plan` holds poses as arrays (SI, world frame, quaternions
+wxyz); :func:`plan_to_dict` / :func:`plan_from_dict` convert it to and from the
+native file format ``sniffpath.plan/1``.
+
+Timing convention: ``t_s[i]`` is when the probe arrives at pose ``i``;
+``v_m_s[i]`` is the speed of the move that arrives at pose ``i`` (the first
+pose's is its segment's speed). A dwell is a pose repeated at the same place with
+``v_m_s = 0``; its time step is the hold time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from planner.errors import InputError, Problem
+from sniffpath.conventions import FloatArray, quats_in_one_hemisphere
+
+PLAN_FORMAT = "sniffpath.plan/1"
+
+Topology = Literal["horizontal_pipe", "vertical_pipe", "horizontal_fitting", "vertical_fitting", "transition"]
+SegmentKind = Literal["straight", "plunging", "loop", "transit", "dwell"]
+TOPOLOGIES: tuple[str, ...] = ("horizontal_pipe", "vertical_pipe", "horizontal_fitting", "vertical_fitting", "transition")
+SEGMENT_KINDS: tuple[str, ...] = ("straight", "plunging", "loop", "transit", "dwell")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A run of consecutive poses with one kind and one admissible speed.
+
+    Poses ``pose_start`` .. ``pose_stop - 1`` belong to it. ``topology`` is None for
+    transit moves between components.
+    """
+
+    index: int
+    component_id: str | None
+    feature_id: str | None
+    topology: str | None
+    kind: str
+    v_max_m_s: float
+    length_m: float
+    duration_s: float
+    pose_start: int
+    pose_stop: int
+
+
+@dataclass(frozen=True)
+class OrderStep:
+    component_id: str
+    entry_world_m: FloatArray
+    exit_world_m: FloatArray
+
+
+@dataclass
+class Plan:
+    """A planned inspection trajectory.
+
+    Arrays: ``positions_world_m`` (N, 3), ``wxyz`` (N, 4), ``v_m_s`` (N,), ``t_s`` (N,),
+    ``segment_of_pose`` (N,) int. ``component_of_pose`` and ``feature_of_pose`` are
+    lists of N ids (None where none applies). ``layout`` is the layout in file form,
+    kept so that a plan file alone can be verified, viewed and exported.
+    """
+
+    layout_name: str
+    sensor: str
+    min_rate_mln_min: float
+    strategy: str
+    order: list[OrderStep]
+    segments: list[Segment]
+    positions_world_m: FloatArray
+    wxyz: FloatArray
+    v_m_s: FloatArray
+    t_s: FloatArray
+    segment_of_pose: np.ndarray
+    component_of_pose: list[str | None]
+    feature_of_pose: list[str | None]
+    warnings: list[str] = field(default_factory=list)
+    layout: dict[str, Any] | None = None
+
+    @property
+    def n_poses(self) -> int:
+        return int(self.positions_world_m.shape[0])
+
+    def totals(self) -> dict[str, float]:
+        inspection = sum(s.length_m for s in self.segments if s.kind not in ("transit",))
+        transit = sum(s.length_m for s in self.segments if s.kind == "transit")
+        duration = float(self.t_s[-1]) if self.n_poses else 0.0
+        return {
+            "inspection_length_m": float(inspection),
+            "transit_length_m": float(transit),
+            "duration_s": duration,
+            "poses": float(self.n_poses),
+        }
+
+
+def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    """The native ``sniffpath.plan/1`` form (metres, wxyz)."""
+    q = quats_in_one_hemisphere(plan.wxyz) if plan.n_poses else plan.wxyz
+
+    def r(v: FloatArray) -> list[float]:
+        return [round(float(x), 9) for x in v]
+
+    return {
+        "format": PLAN_FORMAT,
+        "units": "m",
+        "quaternion_order": "wxyz",
+        "layout_name": plan.layout_name,
+        "sensor": plan.sensor,
+        "min_rate_mln_min": plan.min_rate_mln_min,
+        "strategy": plan.strategy,
+        "order": [{"component_id": o.component_id, "entry": r(o.entry_world_m), "exit": r(o.exit_world_m)} for o in plan.order],
+        "segments": [
+            {
+                "index": s.index,
+                "component_id": s.component_id,
+                "feature_id": s.feature_id,
+                "topology": s.topology,
+                "kind": s.kind,
+                "v_max_m_s": s.v_max_m_s,
+                "length_m": round(s.length_m, 9),
+                "duration_s": round(s.duration_s, 9),
+                "pose_start": s.pose_start,
+                "pose_stop": s.pose_stop,
+            }
+            for s in plan.segments
+        ],
+        "poses": [
+            {
+                "position": r(plan.positions_world_m[i]),
+                "wxyz": r(q[i]),
+                "v_m_s": round(float(plan.v_m_s[i]), 9),
+                "t_s": round(float(plan.t_s[i]), 9),
+                "segment": int(plan.segment_of_pose[i]),
+                "component_id": plan.component_of_pose[i],
+                "feature_id": plan.feature_of_pose[i],
+            }
+            for i in range(plan.n_poses)
+        ],
+        "totals": plan.totals(),
+        "warnings": list(plan.warnings),
+        "layout": plan.layout,
+    }
+
+
+def plan_from_dict(data: Any, source: str | None = None) -> Plan:
+    """Read a ``sniffpath.plan/1`` dict back; InputError names the first broken field."""
+    if not isinstance(data, dict):
+        raise InputError([Problem("", "a plan must be an object at the top level")], source)
+    if data.get("format") != PLAN_FORMAT:
+        raise InputError([Problem("format", f"unsupported format {data.get('format')!r}; expected '{PLAN_FORMAT}'")], source)
+    try:
+        poses = data["poses"]
+        n = len(poses)
+        positions = np.array([p["position"] for p in poses], dtype=np.float64).reshape(n, 3)
+        wxyz = np.array([p["wxyz"] for p in poses], dtype=np.float64).reshape(n, 4)
+        segments = [
+            Segment(
+                index=int(s["index"]),
+                component_id=s["component_id"],
+                feature_id=s["feature_id"],
+                topology=s["topology"],
+                kind=s["kind"],
+                v_max_m_s=float(s["v_max_m_s"]),
+                length_m=float(s["length_m"]),
+                duration_s=float(s["duration_s"]),
+                pose_start=int(s["pose_start"]),
+                pose_stop=int(s["pose_stop"]),
+            )
+            for s in data["segments"]
+        ]
+        order = [
+            OrderStep(o["component_id"], np.asarray(o["entry"], dtype=np.float64), np.asarray(o["exit"], dtype=np.float64))
+            for o in data["order"]
+        ]
+        return Plan(
+            layout_name=str(data.get("layout_name", "")),
+            sensor=str(data["sensor"]),
+            min_rate_mln_min=float(data.get("min_rate_mln_min", 20.0)),
+            strategy=str(data.get("strategy", "")),
+            order=order,
+            segments=segments,
+            positions_world_m=positions,
+            wxyz=wxyz,
+            v_m_s=np.array([p["v_m_s"] for p in poses], dtype=np.float64),
+            t_s=np.array([p["t_s"] for p in poses], dtype=np.float64),
+            segment_of_pose=np.array([p["segment"] for p in poses], dtype=np.int64),
+            component_of_pose=[p.get("component_id") for p in poses],
+            feature_of_pose=[p.get("feature_id") for p in poses],
+            warnings=list(data.get("warnings", [])),
+            layout=data.get("layout"),
+        )
+    except KeyError as exc:
+        raise InputError([Problem(str(exc.args[0]), "field required")], source) from None
+    except (TypeError, ValueError) as exc:
+        raise InputError([Problem("", f"malformed plan: {exc}")], source) from None
