@@ -93,7 +93,8 @@ def message_for(error: Any) -> str:
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}[kind]
         bound = next(iter(v for k, v in ctx.items() if k in ("gt", "ge", "lt", "le")), "?")
-        return f"must be {op} {bound}, got {_describe_input(value)}"
+        shown = f"{bound:g}" if isinstance(bound, float) else str(bound)
+        return f"must be {op} {shown}, got {_describe_input(value)}"
     if kind in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float"):
         want = "a whole number" if kind.startswith("int") else "a number"
         return f"must be {want}, got {_describe_input(value)}"

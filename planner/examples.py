@@ -95,8 +95,8 @@ def electrolyzer(fittings: int, seed: int = 0) -> dict[str, Any]:
 
     Racks stand side by side in rows. Each rack has a horizontal header along x at
     a low height with tees whose branches rise as vertical lines; each line has one
-    or two unions, an elbow at the top turning horizontal, and a union on the short
-    horizontal run that follows. Fittings left over are unions set into header runs.
+    or two unions, an elbow at the top turning horizontal (toward +y, away from the
+    rack plane), and a union on the short horizontal run that follows. Fittings left over are unions set into header runs.
     Every pipe end meets a fitting port or is an open stub.
     """
     if fittings < 1:
@@ -157,16 +157,14 @@ def electrolyzer(fittings: int, seed: int = 0) -> dict[str, Any]:
             zs.append(top)
             for s in range(0, len(zs), 2):
                 comps.append(_pipe(f"{lid}_v{s // 2}", [x, y, zs[s]], [x, y, zs[s + 1]]))
-            # Elbow: leg a down onto the riser, leg b along +x (roll 0) or -x (roll 180).
-            sign = 1.0 if (i % 2 == 0) else -1.0
-            comps.append(_fitting(f"{lid}_elbow", ELBOW, [x, y, z_top], [0, 0, 1], 0.0 if sign > 0 else 180.0))
+            # Elbow: leg a down onto the riser, leg b toward +y (roll 90°: local +z -> world +y),
+            # away from the rack plane so neighbouring lines never cross.
+            comps.append(_fitting(f"{lid}_elbow", ELBOW, [x, y, z_top], [0, 0, 1], 90.0))
             run = float(rng.choice([100.0, 120.0]))
-            ux = x + sign * (LEG_MM + run / 2 + UNION_HALF_MM)
-            comps.append(_pipe(f"{lid}_t0", [x + sign * LEG_MM, y, z_top], [ux - sign * UNION_HALF_MM, y, z_top]))
-            comps.append(_fitting(f"{lid}_tu", UNION, [ux, y, z_top], [1, 0, 0]))
-            comps.append(
-                _pipe(f"{lid}_t1", [ux + sign * UNION_HALF_MM, y, z_top], [ux + sign * (UNION_HALF_MM + 40.0), y, z_top])
-            )
+            uy = y + LEG_MM + run / 2 + UNION_HALF_MM
+            comps.append(_pipe(f"{lid}_t0", [x, y + LEG_MM, z_top], [x, uy - UNION_HALF_MM, z_top]))
+            comps.append(_fitting(f"{lid}_tu", UNION, [x, uy, z_top], [0, 1, 0]))
+            comps.append(_pipe(f"{lid}_t1", [x, uy + UNION_HALF_MM, z_top], [x, uy + UNION_HALF_MM + 40.0, z_top]))
         rack += 1
     return {
         "format": "sniffpath.layout/1",

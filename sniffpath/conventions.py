@@ -255,8 +255,8 @@ def rotvec_from_quat_wxyz(q_wxyz: ArrayLike) -> FloatArray:
     xyz = q[..., 1:]
     s = np.linalg.norm(xyz, axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(s, w)
-    small = s < 1e-12
-    scale = np.where(small, 2.0 / np.where(w == 0, 1.0, w), angle / np.where(small, 1.0, s))
+    # angle / s -> 2 / w as s -> 0 (w -> 1 there, since w >= 0 after the flip).
+    scale = np.divide(angle, s, out=np.full_like(s, 2.0), where=s >= 1e-12)
     return xyz * scale
 
 
