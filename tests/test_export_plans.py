@@ -1,0 +1,131 @@
+"""A hand-built plan over the paper-union example, for the export tests.
+
+The planning stages do not exist yet; :func:`fixture_plan` stands in for their
+output so the exports can be tested now and a real plan can replace it later. It
+has every kind the exports must carry: a transit in, a straight pass along the left
+pipe's zenith, a dwell above the union, a loop around the union's nut whose
+orientations turn through 360° (so quaternion signs would jump without care), and a
+straight pass along the right pipe.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.examples import paper_union
+from planner.plan import Plan, Segment, plan_from_dict, plan_to_dict
+from sniffpath.conventions import R_world_probe_from_direction, quat_wxyz_from_matrix
+
+Z_AXIS_M = 0.050
+"""Height of the paper-union pipes' axis."""
+STANDOFF_M = 0.005
+V_INSPECT_M_S = 0.020
+V_TRANSIT_M_S = 0.100
+DWELL_S = 3.0
+
+
+def fixture_plan() -> Plan:
+    """A plan of 5 segments (transit, straight, dwell, loop, straight) over ``paper_union()``."""
+    r_pipe = 0.00635 / 2
+    top = Z_AXIS_M + r_pipe + STANDOFF_M
+    down = quat_wxyz_from_matrix(R_world_probe_from_direction([0.0, 0.0, -1.0]))
+    positions: list[np.ndarray] = []
+    wxyz: list[np.ndarray] = []
+    speeds: list[float] = []
+    seg_of: list[int] = []
+    comp_of: list[str | None] = []
+    feat_of: list[str | None] = []
+    segments: list[Segment] = []
+    times: list[float] = []
+
+    def add(p: list[float] | np.ndarray, q: np.ndarray, v: float, seg: int, comp: str | None, feat: str | None) -> None:
+        p = np.asarray(p, dtype=np.float64)
+        if not times:
+            times.append(0.0)
+        elif v == 0.0:
+            times.append(times[-1] + DWELL_S)
+        else:
+            times.append(times[-1] + float(np.linalg.norm(p - positions[-1])) / v)
+        positions.append(p)
+        wxyz.append(q)
+        speeds.append(v)
+        seg_of.append(seg)
+        comp_of.append(comp)
+        feat_of.append(feat)
+
+    def close(index: int, comp: str | None, feat: str | None, topology: str | None, kind: str, v: float, start: int) -> None:
+        stop = len(positions)
+        pts = np.asarray(positions[max(start - 1, 0) : stop])
+        length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
+        t0 = times[start - 1] if start > 0 else 0.0
+        segments.append(Segment(index, comp, feat, topology, kind, v, length, times[stop - 1] - t0, start, stop))
+
+    # 0: transit from above the left end down to the start of the pass.
+    add([-0.2226, 0.0, 0.150], down, V_TRANSIT_M_S, 0, None, None)
+    add([-0.2226, 0.0, top], down, V_TRANSIT_M_S, 0, None, None)
+    close(0, None, None, None, "transit", V_TRANSIT_M_S, 0)
+    # 1: straight along the left pipe's zenith, toward the union.
+    s = len(positions)
+    for x in np.linspace(-0.2126, -0.0226, 5):
+        add([x, 0.0, top], down, V_INSPECT_M_S, 1, "pipe_left", None)
+    close(1, "pipe_left", None, "horizontal_pipe", "straight", V_INSPECT_M_S, s)
+    # 2: dwell above the left nut's tube transition.
+    s = len(positions)
+    add(positions[-1], down, 0.0, 2, "union", "nut_a_tube")
+    close(2, "union", "nut_a_tube", "horizontal_fitting", "dwell", 0.0, s)
+    # 3: a full loop around the nut (x = -22.6 mm), probe pointing at the axis.
+    s = len(positions)
+    radius = 0.00714 * 2 / math.sqrt(3) + STANDOFF_M
+    for phi in np.linspace(0.0, 2 * math.pi, 13):
+        radial = np.array([0.0, math.sin(phi), math.cos(phi)])
+        R = R_world_probe_from_direction(-radial, up_hint_world=[1.0, 0.0, 0.0])
+        q = quat_wxyz_from_matrix(R)
+        add([-0.0226, *(radius * radial[1:])] + np.array([0.0, 0.0, Z_AXIS_M]), q, V_INSPECT_M_S, 3, "union", "nut_a_tube")
+    close(3, "union", "nut_a_tube", "horizontal_fitting", "loop", V_INSPECT_M_S, s)
+    # 4: straight along the right pipe, starting above the right nut.
+    s = len(positions)
+    for x in np.linspace(0.0226, 0.2226, 4):
+        add([x, 0.0, top], down, V_INSPECT_M_S, 4, "pipe_right", None)
+    close(4, "pipe_right", None, "horizontal_pipe", "straight", V_INSPECT_M_S, s)
+
+    return Plan(
+        layout_name="paper validation case 1: two horizontal pipes and a union",
+        sensor="XXS-H2",
+        min_rate_mln_min=20.0,
+        strategy="nearest",
+        order=[],
+        segments=segments,
+        positions_world_m=np.asarray(positions),
+        wxyz=np.asarray(wxyz),
+        v_m_s=np.asarray(speeds),
+        t_s=np.asarray(times),
+        segment_of_pose=np.asarray(seg_of, dtype=np.int64),
+        component_of_pose=comp_of,
+        feature_of_pose=feat_of,
+        layout=paper_union(),
+    )
+
+
+def test_fixture_plan_is_consistent() -> None:
+    plan = fixture_plan()
+    assert plan.n_poses == 2 + 5 + 1 + 13 + 4
+    assert [s.kind for s in plan.segments] == ["transit", "straight", "dwell", "loop", "straight"]
+    for s in plan.segments:
+        assert np.all(plan.segment_of_pose[s.pose_start : s.pose_stop] == s.index)
+    assert np.all(np.diff(plan.t_s) > 0)
+    dwell = plan.segments[2]
+    assert plan.v_m_s[dwell.pose_start] == 0.0
+    assert plan.t_s[dwell.pose_start] - plan.t_s[dwell.pose_start - 1] == DWELL_S
+    np.testing.assert_allclose(np.linalg.norm(plan.wxyz, axis=1), 1.0)
+    # The loop turns the probe all the way round: a raw sign jump exists somewhere.
+    dots = np.einsum("ij,ij->i", plan.wxyz[:-1], plan.wxyz[1:])
+    assert np.any(dots < 0)
+
+
+def test_fixture_plan_survives_the_native_format() -> None:
+    plan = fixture_plan()
+    back = plan_from_dict(plan_to_dict(plan))
+    np.testing.assert_allclose(back.positions_world_m, plan.positions_world_m, atol=1e-9)
+    assert back.layout == plan.layout
