@@ -63,3 +63,23 @@ ASM_310 = SensorProfile(
 """Pfeiffer ASM 310 mass spectrometer in sniffing mode; the paper gives T90 < 1 s, 1 s is the bound."""
 
 PAPER_SENSORS: tuple[SensorProfile, ...] = (XXS_H2, ASM_310)
+
+
+def sensor_profile(
+    name: str,
+    t90_s: float,
+    delay_s: float,
+    aspirated_flow_sccm: float,
+    threshold_ppm: float,
+    output_unit: str = "ppm",
+) -> SensorProfile:
+    """Any other instrument, from its measured T90, delay D, aspirated flow and threshold.
+
+    Velocity limits for it follow from the reduction model; its spatial field
+    follows from the analytic model's aspiration term (an extrapolation: the study
+    characterised only two aspiration rates).
+    """
+    return SensorProfile(name, t90_s, delay_s, aspirated_flow_sccm, threshold_ppm, output_unit)
+
+
+PAPER_SENSORS_BY_NAME: dict[str, SensorProfile] = {s.name: s for s in PAPER_SENSORS}
