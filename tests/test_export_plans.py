@@ -82,7 +82,7 @@ def fixture_plan() -> Plan:
         radial = np.array([0.0, math.sin(phi), math.cos(phi)])
         R = R_world_probe_from_direction(-radial, up_hint_world=[1.0, 0.0, 0.0])
         q = quat_wxyz_from_matrix(R)
-        add([-0.0226, *(radius * radial[1:])] + np.array([0.0, 0.0, Z_AXIS_M]), q, V_INSPECT_M_S, 3, "union", "nut_a_tube")
+        add(np.array([-0.0226, radius * radial[1], Z_AXIS_M + radius * radial[2]]), q, V_INSPECT_M_S, 3, "union", "nut_a_tube")
     close(3, "union", "nut_a_tube", "horizontal_fitting", "loop", V_INSPECT_M_S, s)
     # 4: straight along the right pipe, starting above the right nut.
     s = len(positions)
@@ -129,3 +129,48 @@ def test_fixture_plan_survives_the_native_format() -> None:
     back = plan_from_dict(plan_to_dict(plan))
     np.testing.assert_allclose(back.positions_world_m, plan.positions_world_m, atol=1e-9)
     assert back.layout == plan.layout
+
+
+# --- helpers shared by the export tests -------------------------------------------------
+
+
+def T_world_probe_of(plan: Plan) -> np.ndarray:
+    """The plan's poses as ``(N, 4, 4)`` transforms, built with scipy (independent of our converters)."""
+    from scipy.spatial.transform import Rotation
+
+    T = np.tile(np.eye(4), (plan.n_poses, 1, 1))
+    T[:, :3, :3] = Rotation.from_quat(plan.wxyz, scalar_first=True).as_matrix()
+    T[:, :3, 3] = plan.positions_world_m
+    return T
+
+
+def assert_poses_close(T_expected: np.ndarray, positions: np.ndarray, rotations: np.ndarray) -> None:
+    """Positions ``(N, 3)`` and rotation matrices ``(N, 3, 3)`` agree with ``T_expected`` ``(N, 4, 4)``.
+
+    Within ``TOL.pose_position_m`` and ``TOL.pose_angle_rad`` (geodesic angle).
+    """
+    from scipy.spatial.transform import Rotation
+
+    from sniffpath.conventions import TOL
+
+    assert positions.shape == (len(T_expected), 3)
+    pos_err = np.linalg.norm(positions - T_expected[:, :3, 3], axis=1)
+    assert pos_err.max(initial=0.0) <= TOL.pose_position_m, f"position off by {pos_err.max():.3g} m"
+    rel = Rotation.from_matrix(np.swapaxes(T_expected[:, :3, :3], 1, 2) @ rotations)
+    ang_err = rel.magnitude()
+    assert ang_err.max(initial=0.0) <= TOL.pose_angle_rad, f"orientation off by {ang_err.max():.3g} rad"
+
+
+def assert_one_hemisphere(q: np.ndarray) -> None:
+    """Consecutive quaternions ``(N, 4)`` (any order) never jump sign."""
+    dots = np.einsum("ij,ij->i", q[:-1], q[1:])
+    assert np.all(dots >= 0), f"sign jump after pose {int(np.argmin(dots))}"
+
+
+def rotated_union_plan() -> Plan:
+    """The fixture plan over a layout whose union is tilted and rolled, for frame tests."""
+    layout = paper_union()
+    layout["components"][1]["pose"] = {"position": [10.0, -5.0, 60.0], "axis": [0.6, 0.8, 0.0], "roll_deg": 30.0}
+    plan = fixture_plan()
+    plan.layout = layout
+    return plan
