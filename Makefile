@@ -19,7 +19,16 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-install: $(STAMP)
+# The Khronos glTF validator (npm, pinned by its package-lock.json) checks the .glb
+# export in tests/test_export_gltf.py; without npm the test skips, saying why.
+GLTF_VALIDATOR := tools/gltf-validator/node_modules/.package-lock.json
+
+$(GLTF_VALIDATOR): tools/gltf-validator/package.json tools/gltf-validator/package-lock.json
+	@if command -v npm >/dev/null 2>&1; then \
+		npm ci --prefix tools/gltf-validator --no-audit --no-fund --loglevel=error && touch $@; \
+	else echo "npm not found: skipping the glTF validator (its test will be skipped)"; fi
+
+install: $(STAMP) $(GLTF_VALIDATOR)
 
 run: $(STAMP)
 	$(BIN)/sniffpath run --data-dir $(DATA_DIR)
@@ -32,11 +41,11 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-test: lint
+test: lint $(GLTF_VALIDATOR)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	@for f in bench/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache tools/gltf-validator/node_modules
