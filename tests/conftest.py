@@ -30,3 +30,16 @@ def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> CliRes
 @pytest.fixture
 def cli() -> type[CliResult] | object:
     return run_cli
+
+
+# Database fixtures (SQLite always; PostgreSQL too when SNIFFPATH_TEST_POSTGRES_URL is set).
+from tests.db_fixtures import (  # noqa: E402
+    database,
+    database_url,
+    db_dump,
+    migrated_url,
+    postgres_database_url,
+    seeded_database,
+)
+
+__all__ = ["database", "database_url", "db_dump", "migrated_url", "postgres_database_url", "seeded_database"]
