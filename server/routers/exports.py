@@ -1,0 +1,100 @@
+"""``POST /api/exports/{format}``: a plan JSON body in, the exported file out.
+
+The body is a ``sniffpath.plan/1`` document; the response is the file with its
+media type and a ``Content-Disposition: attachment`` name built from the layout
+name. Query parameters mirror :func:`planner.exports.export_plan` (``frame``,
+``units``, ``base``, ``tool_offset``, ``acceleration``, ``blend_radius``). The ROS
+formats' speed sidecar is a second request with ``part=sidecar``.
+
+Errors: 404 for an unknown format (listing the known ones), 422 with
+``{"detail": {"problems": [{"path", "message"}, ...]}}`` for a bad plan or option.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Body, HTTPException, Query
+from fastapi.responses import Response
+
+from planner.errors import InputError, Problem
+from planner.exports import FORMATS, ExportResult, export_plan
+from planner.plan import plan_from_dict
+
+router = APIRouter(prefix="/api/exports", tags=["exports"])
+
+UrPose = Annotated[
+    str | None,
+    Query(description="x,y,z,rx,ry,rz in metres and radians (UR pose); urscript only", examples=["0.5,0,0,0,0,1.5708"]),
+]
+
+
+def _ur_pose(text: str | None, name: str) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError([Problem(name, f"expected x,y,z,rx,ry,rz (numbers), got {text!r}")]) from None
+    return values
+
+
+def _filename(layout_name: str, suffix: str) -> str:
+    stem = re.sub(r"[^a-z0-9]+", "-", layout_name.lower()).strip("-")[:60] or "sniffpath-plan"
+    return f"{stem}{suffix}"
+
+
+def _unprocessable(exc: InputError) -> HTTPException:
+    return HTTPException(status_code=422, detail={"problems": exc.as_dicts()})
+
+
+@router.post(
+    "/{fmt}",
+    summary="Export a plan",
+    response_class=Response,
+    responses={
+        200: {"description": "The exported file", "content": {"application/octet-stream": {}}},
+        404: {"description": "Unknown format"},
+        422: {"description": "Bad plan or option, with the field paths"},
+    },
+)
+def export(
+    fmt: str,
+    plan: Annotated[dict[str, Any], Body(description="A sniffpath.plan/1 document")],
+    frame: Annotated[str, Query(description="'world' or a component id of the plan's layout")] = "world",
+    units: Annotated[Literal["m", "mm"], Query(description="csv only")] = "m",
+    base: UrPose = None,
+    tool_offset: UrPose = None,
+    acceleration: Annotated[float | None, Query(gt=0, description="urscript: movel a, m/s^2")] = None,
+    blend_radius: Annotated[float, Query(ge=0, description="urscript: movel r, m")] = 0.0,
+    part: Annotated[Literal["main", "sidecar"], Query(description="ROS formats: 'sidecar' returns the per-pose speeds")] = "main",
+) -> Response:
+    """Export the plan in the body as ``fmt`` (one of :data:`planner.exports.FORMATS`)."""
+    if fmt not in FORMATS:
+        raise HTTPException(status_code=404, detail=f"unknown export format {fmt!r}; known: {', '.join(FORMATS)}")
+    try:
+        parsed = plan_from_dict(plan, "body")
+        extra: dict[str, Any] = {}
+        if fmt == "urscript":
+            extra = {"acceleration_m_s2": acceleration, "blend_radius_m": blend_radius}
+        result: ExportResult = export_plan(
+            parsed,
+            fmt,
+            frame=frame,
+            units=units,
+            base=_ur_pose(base, "base"),
+            tool_offset=_ur_pose(tool_offset, "tool_offset"),
+            **extra,
+        )
+    except InputError as exc:
+        raise _unprocessable(exc) from None
+    if part == "sidecar":
+        if result.sidecar is None or result.sidecar_suffix is None:
+            raise HTTPException(status_code=404, detail=f"format {fmt} has no sidecar")
+        body, media_type, suffix = result.sidecar, result.sidecar_media_type or "application/yaml", result.sidecar_suffix
+        suffix = result.filename_suffix.rsplit(".", 1)[0] + suffix
+    else:
+        body, media_type, suffix = result.data, result.media_type, result.filename_suffix
+    name = _filename(parsed.layout_name, suffix)
+    return Response(content=body, media_type=media_type, headers={"Content-Disposition": f'attachment; filename="{name}"'})
