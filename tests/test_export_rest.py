@@ -57,13 +57,13 @@ def test_options_and_sidecar(client: TestClient, plan_doc: dict[str, object]) ->
 
 def test_errors_name_the_problem(client: TestClient, plan_doc: dict[str, object]) -> None:
     r = client.post("/api/exports/pdf", json=plan_doc)
-    assert r.status_code == 404 and "known: json, csv" in r.json()["detail"]
+    assert r.status_code == 404 and "known: json, csv" in r.json()["detail"][0]["message"]
     r = client.post("/api/exports/csv", params={"frame": "nope"}, json=plan_doc)
     assert r.status_code == 422
-    assert r.json()["detail"]["problems"][0]["path"] == "frame"
+    assert r.json()["detail"][0]["path"] == "frame"
     r = client.post("/api/exports/csv", json={"format": "x"})
-    assert r.status_code == 422 and r.json()["detail"]["problems"][0]["path"] == "format"
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "format"
     r = client.post("/api/exports/csv", params={"part": "sidecar"}, json=plan_doc)
     assert r.status_code == 404
     r = client.post("/api/exports/urscript", params={"base": "1,2"}, json=plan_doc)
-    assert r.status_code == 422 and r.json()["detail"]["problems"][0]["path"] == "base"
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "base"

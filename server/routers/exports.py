@@ -6,8 +6,9 @@ name. Query parameters mirror :func:`planner.exports.export_plan` (``frame``,
 ``units``, ``base``, ``tool_offset``, ``acceleration``, ``blend_radius``). The ROS
 formats' speed sidecar is a second request with ``part=sidecar``.
 
-Errors: 404 for an unknown format (listing the known ones), 422 with
-``{"detail": {"problems": [{"path", "message"}, ...]}}`` for a bad plan or option.
+Errors have the server's one shape, ``{"detail": [{"path": ..., "message": ...}]}``
+(as ``server/errors.py`` renders an InputError): 404 for an unknown format, listing
+the known ones; 422 for a bad plan or option, with the field path.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ def _filename(layout_name: str, suffix: str) -> str:
 
 
 def _unprocessable(exc: InputError) -> HTTPException:
-    return HTTPException(status_code=422, detail={"problems": exc.as_dicts()})
+    return HTTPException(status_code=422, detail=exc.as_dicts())
 
 
 @router.post(
@@ -72,7 +73,8 @@ def export(
 ) -> Response:
     """Export the plan in the body as ``fmt`` (one of :data:`planner.exports.FORMATS`)."""
     if fmt not in FORMATS:
-        raise HTTPException(status_code=404, detail=f"unknown export format {fmt!r}; known: {', '.join(FORMATS)}")
+        message = f"unknown export format {fmt!r}; known: {', '.join(FORMATS)}"
+        raise HTTPException(status_code=404, detail=[{"path": "format", "message": message}])
     try:
         parsed = plan_from_dict(plan, "body")
         extra: dict[str, Any] = {}
@@ -91,7 +93,7 @@ def export(
         raise _unprocessable(exc) from None
     if part == "sidecar":
         if result.sidecar is None or result.sidecar_suffix is None:
-            raise HTTPException(status_code=404, detail=f"format {fmt} has no sidecar")
+            raise HTTPException(status_code=404, detail=[{"path": "part", "message": f"format {fmt} has no sidecar"}])
         body, media_type, suffix = result.sidecar, result.sidecar_media_type or "application/yaml", result.sidecar_suffix
         suffix = result.filename_suffix.rsplit(".", 1)[0] + suffix
     else:
