@@ -28,7 +28,7 @@ import trimesh
 
 from planner.catalog import BodySection, FeatureCatalog, FittingType, MeshBody, ParametricBody
 from planner.model import FittingSpec, Layout, PipeSpec
-from sniffpath.conventions import TOL, FloatArray, any_perpendicular
+from sniffpath.conventions import TOL, FloatArray, any_perpendicular, transform_points
 
 CIRCLE_SEGMENTS = 32
 """Vertices around a round cross-section (pipes and cylinder sections)."""
@@ -124,7 +124,9 @@ def _axis_angle(k: FloatArray, angle: float) -> FloatArray:
 def _loft(rings: list[FloatArray], start_centre: FloatArray, end_centre: FloatArray) -> trimesh.Trimesh:
     """A closed shell through ``rings`` (each ``(n, 3)``, same n) capped by fans at both ends.
 
-    Faces wind outward when the rings turn right-handed about the travel direction.
+    Rings must turn right-handed about the travel direction (``centre + r(cos φ a +
+    sin φ b)`` with ``a × b`` along travel); the faces then wind outward, since the
+    side face normal is ``φ̂ × t``, the outward radial direction.
     """
     n = rings[0].shape[0]
     verts = np.concatenate([*rings, start_centre[None, :], end_centre[None, :]], axis=0)
@@ -140,10 +142,7 @@ def _loft(rings: list[FloatArray], start_centre: FloatArray, end_centre: FloatAr
     for k in range(n):
         faces.append([i_start, (k + 1) % n, k])
         faces.append([i_end, last + k, last + (k + 1) % n])
-    mesh = trimesh.Trimesh(vertices=verts, faces=np.asarray(faces, dtype=np.int64), process=False)
-    if mesh.volume < 0:  # a left-handed ring order: flip once rather than reason about it per caller
-        mesh.invert()
-    return mesh
+    return trimesh.Trimesh(vertices=verts, faces=np.asarray(faces, dtype=np.int64), process=False)
 
 
 def pipe_mesh(pipe: PipeSpec, n_around: int = CIRCLE_SEGMENTS) -> trimesh.Trimesh:
@@ -255,6 +254,18 @@ def fitting_instance_mesh(fitting: FittingSpec, catalog: FeatureCatalog) -> trim
 def layout_meshes(layout: Layout, catalog: FeatureCatalog) -> dict[str, trimesh.Trimesh]:
     """Every component's mesh in the world frame, keyed by component id, in layout order."""
     out: dict[str, trimesh.Trimesh] = {}
+    by_type: dict[str, trimesh.Trimesh] = {}  # a plant repeats a few types thousands of times
     for c in layout.components:
-        out[c.id] = pipe_mesh(c) if isinstance(c, PipeSpec) else fitting_instance_mesh(c, catalog)
+        if isinstance(c, PipeSpec):
+            out[c.id] = pipe_mesh(c)
+            continue
+        if c.fitting_type not in by_type:
+            ftype = catalog.fitting_type(c.fitting_type)
+            if ftype is None:
+                raise KeyError(f"fitting {c.id!r}: unknown fitting type {c.fitting_type!r}")
+            by_type[c.fitting_type] = fitting_mesh(ftype)
+        local = by_type[c.fitting_type]
+        out[c.id] = trimesh.Trimesh(
+            vertices=transform_points(c.T_world_component, local.vertices), faces=local.faces.copy(), process=False
+        )
     return out
