@@ -11,6 +11,8 @@ Used by the glTF export and the 3D viewer. Every mesh is in metres.
   parametric sections are closed cylinders and hexagonal prisms between their start
   and end points; mesh bodies are loaded from their bytes.
 - :func:`layout_meshes` places all of them in the world frame.
+- :func:`mesh_body_mesh` reads uploaded mesh bytes (a GLB is +Y up and is turned
+  to +Z up).
 
 The meshes are closed (watertight) shells. A parametric body is the concatenation of
 its sections' shells, not their boolean union: sections that overlap (an elbow's
@@ -207,8 +209,15 @@ def _section_mesh(section: BodySection) -> trimesh.Trimesh:
     return _loft([start + offsets, end + offsets], start, end)
 
 
-def _mesh_body(body: MeshBody) -> trimesh.Trimesh:
-    """Load an uploaded body; a GLB is glTF, +Y up, and is turned to the +Z-up component frame."""
+def mesh_body_mesh(body: MeshBody) -> trimesh.Trimesh:
+    """An uploaded body as a mesh in the component frame (metres).
+
+    STL and OBJ coordinates are taken as they are. A GLB is glTF, whose spec fixes +Y
+    up, so it is turned by :data:`R_ZUP_FROM_GLTF` into SniffPath's +Z-up component
+    frame (the inverse of what the glTF export does): a body modelled Z-up with its
+    axis along x and exported to GLB by a conforming tool comes back as modelled.
+    Anything else that reads stored mesh bytes (bounds, collision) should use this.
+    """
     loaded = trimesh.load(io.BytesIO(body.data), file_type=body.file_format, force="mesh")  # process: STL repeats every vertex
     if not isinstance(loaded, trimesh.Trimesh):
         raise ValueError(f"mesh body ({body.file_format}) holds no triangles")
@@ -229,7 +238,7 @@ def fitting_mesh(fitting_type: FittingType) -> trimesh.Trimesh:
     """
     body = fitting_type.body
     if isinstance(body, MeshBody):
-        return _mesh_body(body)
+        return mesh_body_mesh(body)
     if isinstance(body, ParametricBody):
         sections = body.sections
     else:
