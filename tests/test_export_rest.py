@@ -1,4 +1,4 @@
-"""``POST /api/exports/{format}``: the router on a bare FastAPI app (server/app.py includes it)."""
+"""``POST /api/exports/{format}``: the router on a bare FastAPI app, and mounted in ``server.app``."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import yaml
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
+from db.engine import Database
 from planner.exports import FORMATS, export_plan
 from planner.plan import plan_from_dict, plan_to_dict
 from server.routers.exports import router
@@ -18,7 +19,7 @@ from tests.test_export_plans import fixture_plan
 @pytest.fixture(scope="module")
 def client() -> TestClient:
     app = FastAPI()
-    app.include_router(router)
+    app.include_router(router, prefix="/api")  # as server.app mounts it
     return TestClient(app)
 
 
@@ -67,3 +68,19 @@ def test_errors_name_the_problem(client: TestClient, plan_doc: dict[str, object]
     assert r.status_code == 404
     r = client.post("/api/exports/urscript", params={"base": "1,2"}, json=plan_doc)
     assert r.status_code == 422 and r.json()["detail"][0]["path"] == "base"
+
+
+def test_mounted_in_the_app_with_bodies_from_the_database(seeded_database: Database, plan_doc: dict[str, object]) -> None:
+    app_module = pytest.importorskip("server.app", reason="server/app.py is not there yet")
+    from sniffpath.settings import get_settings
+
+    with TestClient(app_module.create_app(get_settings(database_url=seeded_database.url))) as client:
+        r = client.post("/api/exports/glb", params={"frame": "union"}, json=plan_doc)
+        assert r.status_code == 200, r.text
+        assert r.content[:4] == b"glTF"
+        # A layout naming a type the database does not hold is refused with the field path.
+        bad = json.loads(json.dumps(plan_doc))
+        bad["layout"]["components"][1]["fitting_type"] = "Not In The Database"
+        r = client.post("/api/exports/glb", json=bad)
+        assert r.status_code == 422
+        assert "unknown fitting type 'Not In The Database'" in r.json()["detail"][0]["message"]

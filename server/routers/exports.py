@@ -1,5 +1,9 @@
 """``POST /api/exports/{format}``: a plan JSON body in, the exported file out.
 
+The router's own prefix is ``/exports``; :mod:`server.app` mounts it under ``/api``.
+Fitting bodies for ``glb`` come from the app's database (``app.state.database``)
+when it has one, else from the built-in seed catalogue.
+
 The body is a ``sniffpath.plan/1`` document; the response is the file with its
 media type and a ``Content-Disposition: attachment`` name built from the layout
 name. Query parameters mirror :func:`planner.exports.export_plan` (``frame``,
@@ -16,14 +20,15 @@ from __future__ import annotations
 import re
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Body, HTTPException, Query
+from fastapi import APIRouter, Body, Depends, HTTPException, Path, Query, Request
 from fastapi.responses import Response
 
+from planner.catalog import FeatureCatalog
 from planner.errors import InputError, Problem
 from planner.exports import FORMATS, ExportResult, export_plan
 from planner.plan import plan_from_dict
 
-router = APIRouter(prefix="/api/exports", tags=["exports"])
+router = APIRouter(prefix="/exports", tags=["exports"])
 
 UrPose = Annotated[
     str | None,
@@ -46,12 +51,25 @@ def _filename(layout_name: str, suffix: str) -> str:
     return f"{stem}{suffix}"
 
 
+def _catalog(request: Request) -> FeatureCatalog | None:
+    """The database's catalogue if the app has a database; None means the built-in one."""
+    database = getattr(request.app.state, "database", None)
+    if database is None:
+        return None
+    from db.catalog import DatabaseCatalog
+
+    return DatabaseCatalog(database.read_sessions)
+
+
+CatalogDep = Annotated[FeatureCatalog | None, Depends(_catalog)]
+
+
 def _unprocessable(exc: InputError) -> HTTPException:
     return HTTPException(status_code=422, detail=exc.as_dicts())
 
 
 @router.post(
-    "/{fmt}",
+    "/{format}",
     summary="Export a plan",
     response_class=Response,
     responses={
@@ -61,8 +79,9 @@ def _unprocessable(exc: InputError) -> HTTPException:
     },
 )
 def export(
-    fmt: str,
+    fmt: Annotated[str, Path(alias="format", description="one of " + ", ".join(FORMATS))],
     plan: Annotated[dict[str, Any], Body(description="A sniffpath.plan/1 document")],
+    catalog: CatalogDep,
     frame: Annotated[str, Query(description="'world' or a component id of the plan's layout")] = "world",
     units: Annotated[Literal["m", "mm"], Query(description="csv only")] = "m",
     base: UrPose = None,
@@ -78,6 +97,8 @@ def export(
     try:
         parsed = plan_from_dict(plan, "body")
         extra: dict[str, Any] = {}
+        if fmt == "glb":
+            extra = {"catalog": catalog}
         if fmt == "urscript":
             extra = {"acceleration_m_s2": acceleration, "blend_radius_m": blend_radius}
         result: ExportResult = export_plan(
