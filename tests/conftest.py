@@ -34,12 +34,27 @@ def cli() -> type[CliResult] | object:
 
 # Database fixtures (SQLite always; PostgreSQL too when SNIFFPATH_TEST_POSTGRES_URL is set).
 from tests.db_fixtures import (  # noqa: E402
+    catalog_api,
     database,
     database_url,
     db_dump,
+    make_api_client,
     migrated_url,
-    postgres_database_url,
+    postgres_server,
     seeded_database,
+    seeded_url,
+    sqlite_templates,
 )
 
-__all__ = ["database", "database_url", "db_dump", "migrated_url", "postgres_database_url", "seeded_database"]
+__all__ = [
+    "catalog_api",
+    "database",
+    "database_url",
+    "db_dump",
+    "make_api_client",
+    "migrated_url",
+    "postgres_server",
+    "seeded_database",
+    "seeded_url",
+    "sqlite_templates",
+]

@@ -1,1 +1,1 @@
-"""HTTP routers, one per resource; server/app.py includes them."""
+"""One router per resource; :mod:`server.app` mounts them under ``/api``."""
