@@ -1,1 +1,1 @@
-"""One router per resource; :mod:`server.app` mounts them under ``/api``."""
+"""HTTP routers, one per resource; server/app.py includes them."""
