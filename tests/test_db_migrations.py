@@ -1,0 +1,97 @@
+"""Migrations: the models match the scripts, and populated databases keep every row through upgrades."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from alembic.autogenerate import compare_metadata
+from alembic.runtime.migration import MigrationContext
+from sqlalchemy import inspect
+
+from db.catalog import DatabaseCatalog
+from db.documents import create_layout, list_layouts
+from db.engine import Database, connect
+from db.migrate import current_revision, downgrade, head_revision, upgrade
+from db.models import Base
+from db.seed import seed
+from planner.catalog_file import builtin_catalog
+from planner.examples import paper_bend
+from tests.db_fixtures import dump_database
+
+CATALOG_TABLES = ("fitting_types", "fitting_ports", "fitting_bodies", "sealing_features", "sensor_profiles")
+DOCUMENT_TABLES = ("stored_layouts", "stored_plans", "stored_layout_fitting_types", "stored_plan_fitting_types")
+
+
+def _catalog_rows(db: Database) -> dict[str, list[dict[str, Any]]]:
+    dump = dump_database(db)
+    return {t: dump[t] for t in CATALOG_TABLES}
+
+
+def test_the_models_and_the_migration_scripts_agree(migrated_url: str) -> None:
+    db = connect(migrated_url)
+    try:
+        with db.engine.connect() as conn:
+            diff = compare_metadata(MigrationContext.configure(conn, opts={"compare_type": True}), Base.metadata)
+    finally:
+        db.dispose()
+    assert diff == []
+    assert current_revision(migrated_url) == head_revision() == "r0002"
+
+
+def test_data_inserted_at_the_first_revision_survives_the_upgrade_to_head(database_url: str) -> None:
+    upgrade(database_url, "r0001")
+    db = connect(database_url)
+    try:
+        with db.engine.connect() as conn:
+            assert not set(DOCUMENT_TABLES) & set(inspect(conn).get_table_names())
+        seed(db)  # the catalogue tables exist from r0001 on
+        before = _catalog_rows(db)
+        assert sum(len(rows) for rows in before.values()) > 20
+
+        upgrade(database_url, "head")
+
+        assert _catalog_rows(db) == before
+        catalog, builtin = DatabaseCatalog(db.read_sessions), builtin_catalog()
+        assert all(catalog.fitting_type(n) == builtin.fitting_type(n) for n in builtin.fitting_type_names())
+        layout = create_layout(db, "after upgrade", paper_bend())  # the new tables work with the old rows
+        assert layout.fitting_types
+    finally:
+        db.dispose()
+
+
+def test_downgrade_and_upgrade_keep_the_catalogue(seeded_url: str) -> None:
+    db = connect(seeded_url)
+    try:
+        create_layout(db, "bend demo", paper_bend())
+        before = _catalog_rows(db)
+
+        downgrade(seeded_url, "r0001")
+        assert current_revision(seeded_url) == "r0001"
+        assert _catalog_rows(db) == before  # only the stored documents go with r0002
+        upgrade(seeded_url)
+
+        assert _catalog_rows(db) == before
+        assert list_layouts(db) == []
+        downgrade(seeded_url, "base")
+        with db.engine.connect() as conn:
+            assert set(inspect(conn).get_table_names()) <= {"alembic_version"}
+    finally:
+        db.dispose()
+
+
+def test_upgrade_twice_is_a_no_op(seeded_url: str) -> None:
+    db = connect(seeded_url)
+    try:
+        before = dump_database(db)
+        upgrade(seeded_url)
+        assert dump_database(db) == before
+    finally:
+        db.dispose()
+
+
+@pytest.mark.parametrize("revision", ["r0003", "nonsense"])
+def test_an_unknown_revision_is_refused(migrated_url: str, revision: str) -> None:
+    with pytest.raises(Exception, match=revision):
+        upgrade(migrated_url, revision)
+    assert current_revision(migrated_url) == head_revision()
