@@ -1,0 +1,76 @@
+"""Simulator speed: medians of repeated runs (not a timed test). ``python bench/bench_simulator.py``.
+
+- one 30 s pass at 100 Hz through the analytic field and through a 1 cm measured grid;
+- one viewer step (``SensorState.step`` + one field evaluation);
+- 10,000 leak passes through ``ensemble_peaks`` (planner-style: poses near a fitting,
+  8 outflow directions per call, 5 repetitions).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from simulator.dynamics import SensorState
+from simulator.ensemble import ensemble_peaks
+from simulator.fields import AnalyticLeakField, MeasuredGridField
+from simulator.leaks import Leak
+from simulator.paper_cases import TUBE_RADIUS_M, X, Z, pipe_body, union_body
+from simulator.passes import simulate_pass
+from simulator.sensor import XXS_H2
+
+
+def median_s(fn: Callable[[], object], n: int = 7) -> float:
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main() -> None:
+    leak = Leak(TUBE_RADIUS_M * Z, Z, "hole", 20.0, pipe_body(X), X)
+    field = AnalyticLeakField(leak, XXS_H2)
+    x = np.linspace(-0.3, 0.3, 601)
+    pos = np.c_[x, np.zeros_like(x), np.full_like(x, TUBE_RADIUS_M + 0.005)]
+    t = np.linspace(0.0, 30.0, len(x))
+    ta = median_s(lambda: simulate_pass(pos, t, field, XXS_H2, dt_s=0.01, tail_s=0.0))
+    g = np.arange(-0.05, 0.0501, 0.01)
+    gx, gy, gz = np.meshgrid(g, g, g + 0.05, indexing="ij")
+    grid = MeasuredGridField(g, g, g + 0.05, field.concentration(np.c_[gx.ravel(), gy.ravel(), gz.ravel()]).reshape(gx.shape))
+    tg = median_s(lambda: simulate_pass(pos, t, grid, XXS_H2, dt_s=0.01, tail_s=0.0))
+    print(f"30 s pass at 100 Hz, analytic field: {ta * 1e3:.1f} ms (median)")
+    print(f"30 s pass at 100 Hz, 1 cm measured grid (cubic): {tg * 1e3:.1f} ms (median)")
+
+    state = SensorState(XXS_H2)
+    p1 = pos[300:301]
+
+    def step() -> None:
+        for _ in range(100):
+            state.step(float(field.concentration(p1)[0]), 1 / 30)
+
+    ts = median_s(step) / 100
+    print(f"viewer step (field at one point + SensorState.step): {ts * 1e6:.0f} µs per step")
+
+    body = union_body(X)
+    ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    leaks = [Leak(-22.6e-3 * X, np.array([0.0, np.sin(a), np.cos(a)]), "gap", 20.0, body, X, radius_m=3.4e-3) for a in ang]
+    th = np.linspace(0, 2 * np.pi, 150)
+    loop = np.c_[np.full_like(th, -0.0246), 0.0052 * np.sin(th), 0.0052 * np.cos(th)]
+    tl = np.linspace(0.0, 3.0, len(th))
+    ensemble_peaks(loop, tl, leaks, XXS_H2, 5, seed=0)  # warm the plume cache
+    calls = 1250  # x 8 leaks = 10,000 leak passes
+    t0 = time.perf_counter()
+    for i in range(calls):
+        ensemble_peaks(loop, tl, leaks, XXS_H2, 5, seed=i)
+    te = time.perf_counter() - t0
+    print(f"10,000 leak passes (1,250 calls x 8 directions, 150 poses, 5 repetitions): {te:.2f} s")
+    print(f"ratio analytic/grid pass: {ta / tg:.2f}")
+
+
+if __name__ == "__main__":
+    main()

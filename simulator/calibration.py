@@ -1,0 +1,72 @@
+"""The analytic field's free parameters, loaded from ``calibration.json`` (one file, fitted by ``calibrate.py``).
+
+Each parameter carries what it was fitted to (or why it is fixed) in the JSON.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any, Final
+
+CALIBRATION_FILE: Final = Path(__file__).with_name("calibration.json")
+
+
+@dataclass(frozen=True)
+class FieldParams:
+    """Free parameters of the near-field model (SI units); see ``calibration.json`` for provenance."""
+
+    sigma0_m: float = 0.0015
+    """Puff width at the orifice."""
+    spread: float = 0.15
+    """Growth of the puff width per metre of plume path (d sigma / d s)."""
+    rise_speed_m_s: float = 0.03
+    """Buoyant transport speed of the diluted plume."""
+    jet_length_coeff: float = 1.0
+    """Momentum length = coeff * d * Fr (real densities)."""
+    cling_strength: float = 1.0
+    """Pull toward a nearby surface, across gravity (wall attachment)."""
+    cling_length_m: float = 0.004
+    """Distance over which the wall pull decays."""
+    clearance_factor: float = 0.6
+    """The plume centre keeps this many puff widths off a surface."""
+    capture_velocity_m_s: float = 0.05
+    """Aspiration: capture radius r = sqrt(Q / (4 pi u)) of a point sink of flow Q."""
+    gap_unevenness: float = 0.7
+    """Gap outflow share round the circle proportional to 1 + e cos(angle from the dominant direction)."""
+    intensity_attached: float = 0.1
+    """Log-amplitude of concentration fluctuation in wall-attached gas."""
+    intensity_free: float = 0.4
+    """Log-amplitude of fluctuation in the free, meandering plume."""
+    correlation_time_s: float = 2.0
+    """Correlation time of the fluctuation (AR(1))."""
+    max_path_m: float = 0.16
+    """Plume path followed from the orifice; beyond it the plume is below any threshold of interest."""
+
+    def with_values(self, **values: float) -> FieldParams:
+        return replace(self, **values)
+
+
+def params_from_dict(data: dict[str, Any]) -> FieldParams:
+    """Build from ``{"name": {"value": ...}}`` or ``{"name": value}``; unknown names are refused."""
+    known = {f.name for f in fields(FieldParams)}
+    values: dict[str, float] = {}
+    for name, entry in data.items():
+        if name not in known:
+            raise ValueError(f"calibration: unknown parameter {name!r}; known: {', '.join(sorted(known))}")
+        values[name] = float(entry["value"] if isinstance(entry, dict) else entry)
+    return FieldParams(**values)
+
+
+def load_calibration(path: Path | str = CALIBRATION_FILE) -> FieldParams:
+    """The fitted parameters; defaults if the file is missing (before the first calibration)."""
+    p = Path(path)
+    if not p.exists():
+        return FieldParams()
+    data = json.loads(p.read_text(encoding="utf-8"))
+    return params_from_dict(data["parameters"])
+
+
+CALIBRATION: Final = load_calibration()
+"""The product's parameters (from :data:`CALIBRATION_FILE`)."""

@@ -1,0 +1,201 @@
+"""Concentration fields behind one interface: ``concentration(points (N, 3) world m) -> (N,) ppm``.
+
+- :class:`AnalyticLeakField`: the calibrated near-field model of one leak
+  (:mod:`simulator.plume`), evaluated for one sensor's aspiration;
+- :class:`SuperposedField`: several leaks at once (concentrations add);
+- :class:`MeasuredGridField`: a lab's own static map on a 3D grid (CSV or NPZ),
+  interpolated cubically and clipped at zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from simulator.calibration import CALIBRATION, FieldParams
+from simulator.grid import MeasuredGridField
+from simulator.leaks import Leak
+from simulator.plume import Puffs, build_puffs
+from simulator.sensor import SensorProfile
+from sniffpath.conventions import FloatArray
+
+__all__ = ["AnalyticLeakField", "ConcentrationField", "MeasuredGridField", "SuperposedField", "evaluate_puffs"]
+
+_CHUNK = 4096
+
+
+@runtime_checkable
+class ConcentrationField(Protocol):
+    """Anything that gives the static (detectable) concentration at points."""
+
+    def concentration(self, points_world_m: np.ndarray) -> np.ndarray:
+        """``(N, 3)`` world metres -> ``(N,)`` ppm H2."""
+        ...
+
+
+def _as_points(points_world_m: ArrayLike) -> FloatArray:
+    p = np.asarray(points_world_m, dtype=np.float64)
+    if p.ndim == 1 and p.shape == (3,):
+        p = p[None]
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"Expected points with shape (N, 3), got array of shape {p.shape}")
+    return p
+
+
+def body_signed_distance_m(points: FloatArray, starts: FloatArray, ends: FloatArray, radii: FloatArray) -> FloatArray:
+    """Signed distance ``(N,)`` to a body (union of cylinders, ``(C, 3)``, ``(C, 3)``, ``(C,)``): negative inside."""
+    if len(radii) == 0:
+        return np.full(len(points), np.inf)
+    ax = ends - starts
+    length = np.linalg.norm(ax, axis=1)
+    u = ax / length[:, None]
+    rel = points[:, None, :] - starts[None]
+    t = np.einsum("ncj,cj->nc", rel, u)
+    rho = np.sqrt(np.maximum(np.einsum("ncj,ncj->nc", rel, rel) - t**2, 0.0))
+    dr = rho - radii[None]
+    dt = np.maximum(np.maximum(-t, t - length[None]), 0.0)
+    inside = (dt == 0) & (dr < 0)
+    sd = np.where(inside, np.maximum(dr, -np.minimum(t, length[None] - t)), np.hypot(dt, np.maximum(dr, 0.0)))
+    return np.asarray(np.min(sd, axis=1), dtype=np.float64)
+
+
+def evaluate_puffs(
+    puffs: Puffs, points_world_m: FloatArray, probe_axes_world: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Concentration ``(N,)`` ppm and its fluctuation intensity ``(N,)`` at probe tips ``(N, 3)``.
+
+    The probe samples the capture volume ahead of its tip: the sample point is
+    moved ``min(r_a, stand-off)`` along the probe axis (``probe_axes_world``
+    ``(N, 3)`` unit; default: toward the local component axis, the rule-conformant
+    surface-normal orientation), never into the body. Points inside the body read 0.
+    Distances are measured round the local cylinder (gas does not pass through the
+    pipe); the sample is capped softly at the fully captured leak.
+    """
+    pts = _as_points(points_world_m)
+    n = len(pts)
+    conc = np.zeros(n)
+    inten = np.zeros(n)
+    a = puffs.local_axis
+    R = puffs.local_radius_m
+    for lo in range(0, n, _CHUNK):
+        p = pts[lo : lo + _CHUNK]
+        sd = body_signed_distance_m(p, puffs.body_starts_m, puffs.body_ends_m, puffs.body_radii_m)
+        rel = p - puffs.local_point_m
+        radial = rel - (rel @ a)[:, None] * a
+        rho = np.linalg.norm(radial, axis=1)
+        if probe_axes_world is None:
+            ax = -radial / np.maximum(rho, 1e-12)[:, None]
+        else:
+            ax = np.asarray(probe_axes_world, dtype=np.float64)[lo : lo + _CHUNK]
+        step = np.clip(np.minimum(puffs.capture_radius_m, sd), 0.0, None)
+        ps = p + step[:, None] * ax
+        rel = ps - puffs.local_point_m
+        radial = rel - (rel @ a)[:, None] * a
+        rho = np.maximum(np.linalg.norm(radial, axis=1), 1e-12)
+        if R > 0:
+            d2 = _geodesic_d2(ps, radial, rho, puffs, R)
+        else:
+            d2 = (
+                np.einsum("nj,nj->n", ps, ps)[:, None]
+                - 2.0 * ps @ puffs.centres_world_m.T
+                + np.einsum("pj,pj->p", puffs.centres_world_m, puffs.centres_world_m)[None]
+            )
+        g = puffs.amplitude_ppm[None] * np.exp(-0.5 * np.maximum(d2, 0.0) / puffs.sigma_m[None] ** 2)
+        c = g.sum(axis=1)
+        ci = (g * puffs.intensity[None]).sum(axis=1)
+        c = np.where(sd < 0, 0.0, c)
+        inten[lo : lo + _CHUNK] = np.where(c > 0, ci / np.maximum(c, 1e-300), 0.0)
+        conc[lo : lo + _CHUNK] = c / (1.0 + c / puffs.cap_ppm)
+    return conc, inten
+
+
+def _geodesic_d2(ps: FloatArray, radial: FloatArray, rho: FloatArray, puffs: Puffs, R: float) -> FloatArray:
+    """Squared shortest distance ``(N, P)`` from sample points to puff centres round the local cylinder.
+
+    Gas does not pass through the pipe: in the cross-section, a straight line from
+    radius rho_p to rho_k clears the disc of radius R iff the angle between them is
+    at most acos(R/rho_p) + acos(R/rho_k); otherwise the way round is the two
+    tangents plus the arc between them. The axial offset adds in quadrature
+    (the path unrolled on the cylinder).
+    """
+    a = puffs.local_axis
+    relk = puffs.centres_world_m - puffs.local_point_m
+    zk = relk @ a
+    radk = relk - zk[:, None] * a
+    rhok = np.maximum(np.linalg.norm(radk, axis=1), R)
+    zp = (ps - puffs.local_point_m) @ a
+    rho_p = np.maximum(rho, R)
+    cos_dphi = np.clip((radial / rho[:, None]) @ (radk / np.maximum(np.linalg.norm(radk, axis=1), 1e-12)[:, None]).T, -1.0, 1.0)
+    alpha_p = np.arccos(R / rho_p)
+    alpha_k = np.arccos(R / rhok)
+    dphi = np.arccos(cos_dphi)
+    blocked = dphi > alpha_p[:, None] + alpha_k[None]
+    chord2 = rho_p[:, None] ** 2 + rhok[None] ** 2 - 2 * rho_p[:, None] * rhok[None] * cos_dphi
+    around = np.sqrt(rho_p**2 - R**2)[:, None] + np.sqrt(rhok**2 - R**2)[None] + R * (dphi - alpha_p[:, None] - alpha_k[None])
+    d2_cross = np.where(blocked, around**2, chord2)
+    return np.asarray(d2_cross + (zp[:, None] - zk[None]) ** 2, dtype=np.float64)
+
+
+class AnalyticLeakField:
+    """The calibrated near-field model of one leak as one sensor detects it.
+
+    ``concentration(points (N, 3))`` -> ``(N,)`` ppm, for a probe held in the
+    rule-conformant (surface-normal) orientation; :meth:`concentration_with_axes`
+    takes the probe axes explicitly.
+    """
+
+    def __init__(self, leak: Leak, sensor: SensorProfile, params: FieldParams = CALIBRATION) -> None:
+        self.leak = leak
+        self.sensor = sensor
+        self.params = params
+        self.puffs = build_puffs(leak, sensor, params)
+
+    @property
+    def reach_m(self) -> float:
+        return self.puffs.reach_m
+
+    def concentration(self, points_world_m: np.ndarray) -> np.ndarray:
+        return evaluate_puffs(self.puffs, _as_points(points_world_m))[0]
+
+    def concentration_with_axes(self, points_world_m: ArrayLike, probe_axes_world: ArrayLike | None) -> FloatArray:
+        axes = None if probe_axes_world is None else np.asarray(probe_axes_world, dtype=np.float64)
+        return evaluate_puffs(self.puffs, _as_points(points_world_m), axes)[0]
+
+    def concentration_and_intensity(
+        self, points_world_m: ArrayLike, probe_axes_world: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Concentration ``(N,)`` ppm and the local fluctuation intensity ``(N,)`` (log-amplitude)."""
+        axes = None if probe_axes_world is None else np.asarray(probe_axes_world, dtype=np.float64)
+        return evaluate_puffs(self.puffs, _as_points(points_world_m), axes)
+
+
+class SuperposedField:
+    """Several fields at once (e.g. both sealing points of a nut): concentrations add."""
+
+    def __init__(self, fields: Sequence[ConcentrationField]) -> None:
+        self.fields = tuple(fields)
+
+    def concentration(self, points_world_m: np.ndarray) -> np.ndarray:
+        pts = _as_points(points_world_m)
+        total = np.zeros(len(pts))
+        for f in self.fields:
+            total += f.concentration(pts)
+        return total
+
+    def concentration_and_intensity(
+        self, points_world_m: ArrayLike, probe_axes_world: ArrayLike | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        pts = _as_points(points_world_m)
+        total = np.zeros(len(pts))
+        weighted = np.zeros(len(pts))
+        for f in self.fields:
+            if isinstance(f, (AnalyticLeakField, SuperposedField)):
+                c, i = f.concentration_and_intensity(pts, probe_axes_world)
+            else:
+                c, i = f.concentration(pts), np.zeros(len(pts))
+            total += c
+            weighted += c * i
+        return total, np.where(total > 0, weighted / np.maximum(total, 1e-300), 0.0)
