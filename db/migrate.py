@@ -12,6 +12,7 @@ from alembic import command
 from alembic.config import Config
 from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
+from sqlalchemy.engine import make_url
 
 from db.engine import create_db_engine, ensure_sqlite_folder
 
@@ -48,6 +49,9 @@ def head_revision() -> str:
 
 def current_revision(url: str) -> str | None:
     """The revision the database at ``url`` is at, or None if it was never migrated."""
+    parsed = make_url(url)
+    if parsed.get_backend_name() == "sqlite" and parsed.database and not Path(parsed.database).exists():
+        return None  # asking must not create an empty file
     engine = create_db_engine(url)
     try:
         with engine.connect() as conn:
