@@ -1,0 +1,157 @@
+"""Collision of the probe body with the components and the mounting surfaces.
+
+The probe is a rod (default 6 mm diameter, the study's probe) running from the tip
+back along the handle direction (the opposite of probe +z). Components are solid
+cylinders (:mod:`simulator.bodies`). The rod is sampled as spheres of its radius,
+the first one touching the tip, so a probe whose tip stands off a surface it points
+at is clear while one whose side grazes a nut is not.
+
+A layout has hundreds of thousands of poses, so the index is a voxel hash: each
+voxel lists the cylinder chunks that come within ``PAD_M`` of it. A sample in an
+empty voxel is clear without any distance computed; the rest are measured exactly
+against the few chunks their voxel lists.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.model import MountingPlane
+from simulator.bodies import Cylinder, signed_distance_rowwise
+from sniffpath.conventions import FloatArray
+
+
+@dataclass(frozen=True)
+class ProbeBody:
+    """The sniffer probe as a rod: ``radius_m`` and ``length_m`` from the tip back along the handle."""
+
+    radius_m: float = 0.003
+    length_m: float = 0.12
+    clearance_m: float = 0.0005
+    """Extra gap the rod must keep from every solid."""
+
+    def sample_offsets_m(self) -> FloatArray:
+        """Distances ``(S,)`` from the tip of the rod's sphere centres along the handle direction."""
+        return np.arange(self.radius_m, self.length_m + 1e-12, self.radius_m)
+
+
+def rod_samples(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
+    """Sphere centres ``(P, S, 3)`` of the rod at P poses."""
+    offsets = probe.sample_offsets_m()
+    tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
+    dirs = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
+    return tips[:, None, :] + offsets[None, :, None] * dirs[:, None, :]
+
+
+class ObstacleIndex:
+    """All component bodies of a layout (``component id -> cylinders``) and mounting planes, for clearance queries."""
+
+    CHUNK_M = 0.01
+    VOXEL_M = 0.01
+    PAD_M = 0.01
+    """Distances are exact up to this far from a solid; beyond it a query reports its cap."""
+
+    def __init__(self, bodies: Mapping[str, Iterable[Cylinder]], planes: Iterable[MountingPlane] = ()) -> None:
+        cylinders = [c for cyls in bodies.values() for c in cyls]
+        self.starts = np.array([c.start_m for c in cylinders], dtype=np.float64).reshape(-1, 3)
+        self.ends = np.array([c.end_m for c in cylinders], dtype=np.float64).reshape(-1, 3)
+        self.radii = np.array([c.radius_m for c in cylinders], dtype=np.float64)
+        self.planes = tuple(planes)
+        self._build_voxels()
+
+    def _build_voxels(self) -> None:
+        """Voxel -> cylinders within PAD_M, built from short chunks so long pipes get tight boxes.
+
+        Distances are always measured to the whole cylinder (a chunk's cut faces are
+        not surfaces).
+        """
+        self.origin = np.zeros(3)
+        self.dims = np.ones(3, dtype=np.int64)
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.offsets = np.zeros(1, dtype=np.int64)
+        self.cyl_ids = np.zeros(0, dtype=np.int64)
+        if len(self.radii) == 0:
+            return
+        length = np.linalg.norm(self.ends - self.starts, axis=1)
+        n_chunks = np.maximum(1, np.ceil(length / self.CHUNK_M).astype(np.int64))
+        parent = np.repeat(np.arange(len(self.radii)), n_chunks)
+        k = np.arange(int(n_chunks.sum())) - np.repeat(np.cumsum(n_chunks) - n_chunks, n_chunks)
+        f0 = (k / n_chunks[parent])[:, None]
+        f1 = ((k + 1) / n_chunks[parent])[:, None]
+        c0 = self.starts[parent] + f0 * (self.ends[parent] - self.starts[parent])
+        c1 = self.starts[parent] + f1 * (self.ends[parent] - self.starts[parent])
+        grow = (self.radii[parent] + self.PAD_M)[:, None]
+        lo = np.minimum(c0, c1) - grow
+        hi = np.maximum(c0, c1) + grow
+        self.origin = lo.min(axis=0) - self.VOXEL_M
+        i_lo = np.floor((lo - self.origin) / self.VOXEL_M).astype(np.int64)
+        i_hi = np.floor((hi - self.origin) / self.VOXEL_M).astype(np.int64)
+        self.dims = i_hi.max(axis=0) + 2
+        spans = i_hi - i_lo + 1
+        counts = spans.prod(axis=1)
+        chunk = np.repeat(np.arange(len(parent)), counts)
+        # Enumerate each chunk's voxel box without a Python loop over chunks.
+        local = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+        sy, sz = spans[chunk, 1], spans[chunk, 2]
+        ix = i_lo[chunk, 0] + local // (sy * sz)
+        iy = i_lo[chunk, 1] + (local // sz) % sy
+        iz = i_lo[chunk, 2] + local % sz
+        keys = (ix * self.dims[1] + iy) * self.dims[2] + iz
+        pairs = np.unique(np.stack([keys, parent[chunk]], axis=1), axis=0)
+        self.keys, first = np.unique(pairs[:, 0], return_index=True)
+        self.offsets = np.r_[first, len(pairs)].astype(np.int64)
+        self.cyl_ids = pairs[:, 1]
+
+    def _voxel_key(self, pts: FloatArray) -> np.ndarray:
+        idx = np.floor((pts - self.origin) / self.VOXEL_M).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < self.dims), axis=1)
+        key = (idx[:, 0] * self.dims[1] + idx[:, 1]) * self.dims[2] + idx[:, 2]
+        return np.where(inside, key, -1)
+
+    def clearance_m(self, points_m: FloatArray, limit_m: float | None = None) -> FloatArray:
+        """Distance ``(N,)`` from each point to the nearest solid or mounting plane, capped at ``limit_m`` (<= PAD_M).
+
+        Negative inside a solid or behind a plane.
+        """
+        limit = self.PAD_M if limit_m is None else min(limit_m, self.PAD_M)
+        pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+        out = np.full(len(pts), limit)
+        for plane in self.planes:
+            out = np.minimum(out, plane.signed_distance_m(pts))
+        if len(self.keys) == 0 or len(pts) == 0:
+            return out
+        key = self._voxel_key(pts)
+        slot = np.searchsorted(self.keys, key)
+        slot = np.clip(slot, 0, len(self.keys) - 1)
+        hit = (key >= 0) & (self.keys[slot] == key)
+        rows = np.nonzero(hit)[0]
+        if len(rows) == 0:
+            return out
+        begin = self.offsets[slot[rows]]
+        count = self.offsets[slot[rows] + 1] - begin
+        pair_row = np.repeat(rows, count)
+        pair_cyl = self.cyl_ids[
+            np.repeat(begin, count) + (np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count))
+        ]
+        d = signed_distance_rowwise(pts[pair_row], self.starts[pair_cyl], self.ends[pair_cyl], self.radii[pair_cyl])
+        best = np.full(len(pts), np.inf)
+        np.minimum.at(best, pair_row, d)
+        return np.minimum(out, best)
+
+    def rod_clearance_m(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
+        """Smallest gap ``(P,)`` between the probe rod and any solid or plane, for P poses.
+
+        ``tips_m`` ``(P, 3)``; ``handle_dirs`` ``(P, 3)`` unit vectors from the tip toward
+        the handle (the opposite of where the probe points). Capped at ``PAD_M - radius``.
+        """
+        samples = rod_samples(tips_m, handle_dirs, probe)
+        p, s = samples.shape[:2]
+        gap = self.clearance_m(samples.reshape(-1, 3)).reshape(p, s) - probe.radius_m
+        return gap.min(axis=1) if s else np.full(p, np.inf)
+
+    def rod_collides(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> np.ndarray:
+        """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane."""
+        return self.rod_clearance_m(tips_m, handle_dirs, probe) < probe.clearance_m

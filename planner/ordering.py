@@ -1,0 +1,589 @@
+"""Stage 2 of the pipeline: the visiting order of the components.
+
+The problem is an open travelling-salesman path (DESIGN.md §5): a fitting is one
+node; a pipe is a node with two entry points, and entering at one end fixes the
+exit at the other — a forced edge that local search never cuts (a reversal only
+flips the pipe's direction of travel). The path starts at the layout's ``start``
+or at the lowest point of the layout.
+
+Strategies:
+- ``nearest``: greedy nearest neighbour on a KD-tree, then 2-opt and Or-opt moves
+  on candidate neighbour lists with don't-look bits;
+- ``bottom_up``: thick height layers, each solved like ``nearest`` as a path that
+  starts where the previous layer ended;
+- ``manual``: the layout's order, or its ``order_hint`` s where given (each pipe
+  entered at the end nearer the previous exit).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from planner.chains import Link, chains
+from sniffpath.conventions import FloatArray
+
+
+@dataclass(frozen=True)
+class Node:
+    """A component for ordering: its two entry points (equal for a fitting), world frame, metres."""
+
+    component_id: str
+    end_a_m: FloatArray
+    end_b_m: FloatArray
+    order_hint: int | None = None
+    index: int = 0
+
+
+@dataclass(frozen=True)
+class Visit:
+    component_id: str
+    reversed: bool
+    """True when the component is entered at ``end_b_m``."""
+    entry_m: FloatArray
+    exit_m: FloatArray
+
+
+class _Tour:
+    """An open path over nodes with per-position orientation.
+
+    Endpoint ids: ``k`` is node k's end a, ``k + n`` its end b (equal points for a
+    fitting). ``entry(p)`` / ``exit(p)`` give the points at tour position p
+    (p = -1 is the start). Transit edge ``e_i`` joins ``exit(i - 1)`` and ``entry(i)``.
+    """
+
+    def __init__(self, start_m: FloatArray, order: list[int], rev: list[bool], nodes: Sequence[Node]) -> None:
+        self.n = len(nodes)
+        self.start = tuple(float(x) for x in start_m)
+        self.order = list(order)
+        self.rev = list(rev)
+        self.pts = [tuple(map(float, nd.end_a_m)) for nd in nodes] + [tuple(map(float, nd.end_b_m)) for nd in nodes]
+        self.pos = [0] * self.n
+        self.refresh(0, self.n - 1)
+
+    def refresh(self, lo: int, hi: int) -> None:
+        for p in range(max(lo, 0), min(hi, self.n - 1) + 1):
+            self.pos[self.order[p]] = p
+
+    def entry(self, p: int) -> tuple[float, ...]:
+        if p < 0:
+            return self.start
+        k = self.order[p]
+        return self.pts[k + self.n] if self.rev[p] else self.pts[k]
+
+    def exit(self, p: int) -> tuple[float, ...]:
+        if p < 0:
+            return self.start
+        k = self.order[p]
+        return self.pts[k] if self.rev[p] else self.pts[k + self.n]
+
+    def role(self, endpoint: int) -> tuple[int, bool]:
+        """(tour position, is_entry) of an endpoint id."""
+        k = endpoint % self.n
+        p = self.pos[k]
+        return p, (endpoint >= self.n) == self.rev[p]
+
+    def edge(self, i: int) -> float:
+        """Length of transit edge e_i (0 past the end)."""
+        return math.dist(self.exit(i - 1), self.entry(i)) if i < self.n else 0.0
+
+    def length(self) -> float:
+        return sum(self.edge(i) for i in range(self.n))
+
+    def reverse(self, i: int, j: int) -> None:
+        """Reverse positions i..j inclusive (each node's direction flips)."""
+        if j <= i:
+            if j == i:
+                self.rev[i] = not self.rev[i]
+            return
+        self.order[i : j + 1] = self.order[i : j + 1][::-1]
+        self.rev[i : j + 1] = [not r for r in self.rev[i : j + 1][::-1]]
+        self.refresh(i, j)
+
+    def move_block(self, i: int, length: int, g: int, flip: bool) -> None:
+        """Move positions i..i+length-1 to just after position g (g outside the block), flipped if asked."""
+        block = self.order[i : i + length]
+        brev = self.rev[i : i + length]
+        if flip:
+            block = block[::-1]
+            brev = [not r for r in brev[::-1]]
+        del self.order[i : i + length]
+        del self.rev[i : i + length]
+        ins = g + 1 if g < i else g + 1 - length
+        self.order[ins:ins] = block
+        self.rev[ins:ins] = brev
+        self.refresh(min(i, ins), max(i + length, ins + length))
+
+
+def _nearest_neighbour(start_m: FloatArray, nodes: Sequence[Node]) -> tuple[list[int], list[bool]]:
+    n = len(nodes)
+    pts = np.concatenate([np.array([nd.end_a_m for nd in nodes]), np.array([nd.end_b_m for nd in nodes])])
+    tree = cKDTree(pts)
+    visited = np.zeros(n, dtype=bool)
+    order: list[int] = []
+    rev: list[bool] = []
+    here = np.asarray(start_m, dtype=np.float64)
+    while len(order) < n:
+        found = -1
+        k = 8
+        while found < 0:
+            kk = min(k, 2 * n)
+            _, idx = tree.query(here, k=kk)
+            for j in np.atleast_1d(idx):
+                if j < 2 * n and not visited[j % n]:
+                    found = int(j)
+                    break
+            if found < 0:
+                if kk == 2 * n:
+                    raise AssertionError("nearest neighbour found no unvisited node")
+                k *= 4
+        node = found % n
+        entered_at_b = found >= n
+        visited[node] = True
+        order.append(node)
+        rev.append(entered_at_b)
+        here = nodes[node].end_a_m if entered_at_b else nodes[node].end_b_m
+    return order, rev
+
+
+def _greedy_edges(start_m: FloatArray, nodes: Sequence[Node], neighbours: int = 10) -> tuple[list[int], list[bool]]:
+    """Greedy-edge construction: shortest candidate edges first, no endpoint over capacity, no cycle.
+
+    Each node's own a-b edge is forced (for a fitting the two ends coincide). The start
+    takes one edge. Fragments left over are joined nearest-end-first from the start.
+    On piping layouts this links the zero-length joints first and then pairs riser
+    tops with their neighbours, the zigzag a good tour uses.
+    """
+    n = len(nodes)
+    pts = np.concatenate(
+        [np.array([nd.end_a_m for nd in nodes]), np.array([nd.end_b_m for nd in nodes]), np.asarray(start_m)[None, :]]
+    )
+    S = 2 * n
+    tree = cKDTree(pts)
+    k = min(neighbours + 1, len(pts))
+    dist, idx = tree.query(pts, k=k)
+    cand_i = np.repeat(np.arange(len(pts)), k)
+    cand_j = idx.reshape(-1)
+    cand_d = dist.reshape(-1)
+    keep = (cand_i < cand_j) & (cand_i % n != cand_j % n) | ((cand_i == S) ^ (cand_j == S)) & (cand_i < cand_j)
+    keep &= cand_j < len(pts)
+    order_e = np.argsort(cand_d[keep], kind="stable")
+    ei, ej = cand_i[keep][order_e], cand_j[keep][order_e]
+    # A fitting's single point may take two edges, but they attach to its "a" and "b" ids.
+    is_fit = [bool(np.allclose(nd.end_a_m, nd.end_b_m)) for nd in nodes]
+    partner: list[int] = [-1] * (2 * n + 1)
+    parent = list(range(n + 1))  # fragments by node; the start is node n
+
+    def node_of(e: int) -> int:
+        return n if e == S else e % n
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    def free_end(e: int) -> int:
+        """The id to attach at this point, or -1 when it is full."""
+        if e == S:
+            return S if partner[S] < 0 else -1
+        k0 = e % n
+        if is_fit[k0]:
+            for cand in (k0, k0 + n):
+                if partner[cand] < 0:
+                    return cand
+            return -1
+        return e if partner[e] < 0 else -1
+
+    for a, b in zip(ei.tolist(), ej.tolist(), strict=True):
+        fa, fb = free_end(a), free_end(b)
+        if fa < 0 or fb < 0:
+            continue
+        ra, rb = find(node_of(a)), find(node_of(b))
+        if ra == rb:
+            continue
+        partner[fa], partner[fb] = fb, fa
+        parent[ra] = rb
+    # Walk from the start along the fragments; at a fragment's end jump to the
+    # nearest free fragment end of an unvisited node.
+    visited = [False] * n
+    order: list[int] = []
+    rev: list[bool] = []
+    current = S
+    while len(order) < n:
+        e = partner[current]
+        if e < 0 or visited[e % n]:
+            e = _nearest_unvisited(tree, pts[current], visited, partner, n)
+        node = e % n
+        visited[node] = True
+        order.append(node)
+        rev.append(e >= n)
+        current = e - n if e >= n else e + n
+    return order, rev
+
+
+def _nearest_unvisited(tree: cKDTree, here: FloatArray, visited: list[bool], partner: list[int], n: int) -> int:
+    """The nearest endpoint id of an unvisited node, preferring free fragment ends."""
+    k = 16
+    total = tree.n
+    while True:
+        _, cand = tree.query(here, k=min(k, total))
+        cand = [int(c) for c in np.atleast_1d(cand) if c < 2 * n and not visited[int(c) % n]]
+        free = [c for c in cand if partner[c] < 0]
+        if free:
+            return free[0]
+        if cand and k >= 64:
+            return cand[0]
+        if k >= total:
+            return next(j for j in range(n) if not visited[j])
+        k *= 4
+
+
+_EPS = 1e-12
+MAX_BLOCK = 3
+"""Or-opt moves blocks of up to this many nodes (chains count as one node)."""
+
+
+def _two_opt(t: _Tour, i: int, near: list[list[int]], start_near: list[int]) -> tuple[int, int] | None:
+    """Best-first 2-opt on edge e_i using candidates near both its ends; returns the changed range."""
+    n = t.n
+    a, b = t.exit(i - 1), t.entry(i)
+    dab = math.dist(a, b)
+    cands_a = start_near if i == 0 else near[t.order[i - 1] + (0 if t.rev[i - 1] else n)]
+    for c in cands_a:  # new edge (a, c): c must be an exit
+        q, is_entry = t.role(c)
+        if is_entry:
+            continue
+        if q >= i:  # reverse i..q
+            delta = math.dist(a, t.exit(q)) + (math.dist(b, t.entry(q + 1)) if q + 1 < n else 0.0) - dab - t.edge(q + 1)
+            if delta < -_EPS:
+                t.reverse(i, q)
+                return i, q
+        elif q + 1 <= i - 1:  # reverse q+1..i-1
+            delta = math.dist(t.exit(q), a) + math.dist(t.entry(q + 1), b) - t.edge(q + 1) - dab
+            if delta < -_EPS:
+                t.reverse(q + 1, i - 1)
+                return q + 1, i - 1
+    for c in near[t.order[i] + (n if t.rev[i] else 0)]:  # new edge (b, c): c must be an entry
+        q, is_entry = t.role(c)
+        if not is_entry:
+            continue
+        if q > i:  # reverse i..q-1
+            delta = math.dist(a, t.exit(q - 1)) + math.dist(b, t.entry(q)) - dab - t.edge(q)
+            if delta < -_EPS:
+                t.reverse(i, q - 1)
+                return i, q - 1
+        elif q < i:  # reverse q..i-1
+            delta = math.dist(t.exit(q - 1), a) + math.dist(t.entry(q), b) - t.edge(q) - dab
+            if delta < -_EPS:
+                t.reverse(q, i - 1)
+                return q, i - 1
+    return None
+
+
+def _or_opt(t: _Tour, i: int, near: list[list[int]]) -> tuple[int, int] | None:
+    """Move the block starting at position i (1..MAX_BLOCK nodes) next to a neighbour, either way round."""
+    n = t.n
+    for length in range(1, MAX_BLOCK + 1):
+        j = i + length - 1
+        if j >= n:
+            break
+        prev_out, b, e = t.exit(i - 1), t.entry(i), t.exit(j)
+        nxt = t.entry(j + 1) if j + 1 < n else None
+        gain = math.dist(prev_out, b) + (math.dist(e, nxt) - math.dist(prev_out, nxt) if nxt is not None else 0.0)
+        ends = ((b, near[t.order[i] + (n if t.rev[i] else 0)], True), (e, near[t.order[j] + (0 if t.rev[j] else n)], False))
+        for _point, cands, near_entry in ends:
+            for c in cands:
+                q, is_entry = t.role(c)
+                # The insertion edge is (exit(g), entry(g + 1)).
+                if near_entry:
+                    g, flip = (q, False) if not is_entry else (q - 1, True)
+                else:
+                    g, flip = (q - 1, False) if is_entry else (q, True)
+                if i - 1 <= g <= j:
+                    continue
+                g_out = t.exit(g)
+                g_in = t.entry(g + 1) if g + 1 < n else None
+                first, last = (e, b) if flip else (b, e)
+                cost = math.dist(g_out, first) + (math.dist(last, g_in) - math.dist(g_out, g_in) if g_in is not None else 0.0)
+                if cost - gain < -_EPS:
+                    t.move_block(i, length, g, flip)
+                    return min(i, g), max(j, g + 1)
+    return None
+
+
+def _segment_insertion(t: _Tour, i: int, near: list[list[int]], start_near: list[int]) -> tuple[int, int] | None:
+    """Or-3opt: cut edge e_i = (A, B) and splice in a segment of any length, either way round.
+
+    The segment's first pose must be a neighbour of A and its last one of B (or the
+    other way round, reversed), so candidates come from the two neighbour lists.
+    """
+    n = t.n
+    if i >= n:
+        return None
+    A, B = t.exit(i - 1), t.entry(i)
+    dab = math.dist(A, B)
+    near_a = start_near if i == 0 else near[t.order[i - 1] + (0 if t.rev[i - 1] else n)]
+    near_b = near[t.order[i] + (n if t.rev[i] else 0)]
+    # A and B are joined by an edge, so each one's neighbours serve for the other too.
+    both = list(dict.fromkeys(near_a + near_b))
+    for c in both:
+        pc, c_entry = t.role(c)
+        for d in both:
+            pd, d_entry = t.role(d)
+            if c_entry and not d_entry and pd >= pc:
+                q, r, flip = pc, pd, False  # A -> entry(q) ... exit(r) -> B
+            elif not c_entry and d_entry and pc >= pd:
+                q, r, flip = pd, pc, True  # A -> exit(r) ... entry(q) -> B
+            else:
+                continue
+            if not (i < q or i > r + 1):
+                continue
+            P = t.exit(q - 1)
+            N = t.entry(r + 1) if r + 1 < n else None
+            removed = math.dist(P, t.entry(q)) + (math.dist(t.exit(r), N) if N is not None else 0.0) + dab
+            first, last = (t.exit(r), t.entry(q)) if flip else (t.entry(q), t.exit(r))
+            added = (math.dist(P, N) if N is not None else 0.0) + math.dist(A, first) + math.dist(last, B)
+            if added - removed < -_EPS:
+                t.move_block(q, r - q + 1, i - 1, flip)
+                return min(q, i - 1), max(r + 1, i)
+    return None
+
+
+def _best_split(t: _Tour) -> bool:
+    """Try every split of the path into P + Q and re-join it as Q + P with either part reversed.
+
+    Neighbour-list moves never see this: an open path that starts in the wrong
+    cluster must move a whole prefix, which no short block move can.
+    """
+    n = t.n
+    if n < 3:
+        return False
+    ent = np.array([t.entry(p) for p in range(n)])
+    ext = np.array([t.exit(p) for p in range(n)])
+    s = np.array(t.start)
+    j = np.arange(n - 1)  # P = 0..j, Q = j+1..n-1
+
+    def d(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(x - y, axis=-1)
+
+    now = d(s, ent[0]) + d(ext[j], ent[j + 1])
+    options = np.stack(
+        [
+            d(s, ent[j + 1]) + d(ext[n - 1], ent[0]),  # Q, P
+            d(s, ext[n - 1]) + d(ent[j + 1], ent[0]),  # rev Q, P
+            d(s, ent[j + 1]) + d(ext[n - 1], ext[j]),  # Q, rev P
+            d(s, ext[n - 1]) + d(ent[j + 1], ext[j]),  # rev Q, rev P
+        ]
+    )
+    delta = options - now[None, :]
+    kind, split = np.unravel_index(int(np.argmin(delta)), delta.shape)
+    if delta[kind, split] >= -1e-9:
+        return False
+    cut = int(split) + 1
+    p_order, p_rev = t.order[:cut], t.rev[:cut]
+    q_order, q_rev = t.order[cut:], t.rev[cut:]
+    if kind in (1, 3):
+        q_order, q_rev = q_order[::-1], [not r for r in q_rev[::-1]]
+    if kind in (2, 3):
+        p_order, p_rev = p_order[::-1], [not r for r in p_rev[::-1]]
+    t.order = q_order + p_order
+    t.rev = q_rev + p_rev
+    t.refresh(0, n - 1)
+    return True
+
+
+def _add_long_range_neighbours(
+    tour: _Tour, near: list[list[int]], start_near: list[int], share: float = 0.03, k: int = 6
+) -> None:
+    """Give the ends of the tour's longest jumps each other as extra candidates.
+
+    Nearest-neighbour lists stay inside a cluster (a rack); the moves that reorder
+    whole clusters need candidates across the gaps, and the ends of the long jumps
+    are exactly where clusters are entered and left.
+    """
+    n = tour.n
+    lengths = np.array([tour.edge(i) for i in range(n)])
+    m = max(10, int(share * n))
+    longest = np.argsort(lengths)[-m:]
+    ends: list[int] = []
+    for i in longest.tolist():
+        if i > 0:
+            ends.append(tour.order[i - 1] + (0 if tour.rev[i - 1] else n))  # exit id of i-1
+        ends.append(tour.order[i] + (n if tour.rev[i] else 0))  # entry id of i
+    ends = list(dict.fromkeys(ends))
+    if len(ends) < 2:
+        return
+    pts = np.array([tour.pts[e] for e in ends])
+    sub = cKDTree(pts)
+    kk = min(k + 1, len(ends))
+    _, idx = sub.query(pts, k=kk)
+    for e, row in zip(ends, np.atleast_2d(idx), strict=True):
+        near[e] = near[e] + [ends[j] for j in row if ends[j] % n != e % n and ends[j] not in near[e]]
+    _, sidx = sub.query(np.array(tour.start), k=kk)
+    start_near += [ends[j] for j in np.atleast_1d(sidx) if ends[j] not in start_near]
+
+
+def _improve(tour: _Tour, neighbours: int = 10, time_budget_s: float = 5.0) -> bool:
+    """2-opt, Or-opt and Or-3opt on neighbour lists with don't-look bits; True if any move was made."""
+    import time
+    from collections import deque
+
+    n = tour.n
+    if n < 2:
+        return False
+    pts = np.array(tour.pts)
+    tree = cKDTree(pts)
+    k = min(neighbours + 1, len(pts))
+    _, idx = tree.query(pts, k=k)
+    near = [[int(c) for c in row if c % n != e % n] for e, row in enumerate(np.atleast_2d(idx))]
+    _, sidx = tree.query(np.array(tour.start), k=k)
+    start_near = [int(c) for c in np.atleast_1d(sidx)]
+    _add_long_range_neighbours(tour, near, start_near)
+    queue = deque(range(n))
+    queued = [True] * n
+    deadline = time.perf_counter() + time_budget_s
+    steps = 0
+    moved = False
+    while queue:
+        steps += 1
+        if steps % 256 == 0 and time.perf_counter() > deadline:
+            break
+        node = queue.popleft()
+        queued[node] = False
+        p = tour.pos[node]
+        changed = (
+            _two_opt(tour, p, near, start_near)
+            or (p + 1 < n and _two_opt(tour, p + 1, near, start_near))
+            or _or_opt(tour, p, near)
+            or _segment_insertion(tour, p, near, start_near)
+            or _segment_insertion(tour, p + 1, near, start_near)
+        )
+        if changed:
+            moved = True
+            lo, hi = changed
+            for q in (lo - 1, lo, hi, hi + 1, p):
+                if 0 <= q < n and not queued[tour.order[q]]:
+                    queued[tour.order[q]] = True
+                    queue.append(tour.order[q])
+            if not queued[node]:
+                queued[node] = True
+                queue.append(node)
+    return moved
+
+
+def lowest_point(nodes: Sequence[Node]) -> FloatArray:
+    pts = np.concatenate([np.array([n.end_a_m for n in nodes]), np.array([n.end_b_m for n in nodes])])
+    k = int(np.lexsort((pts[:, 1], pts[:, 0], pts[:, 2]))[0])
+    return pts[k]
+
+
+def _solve(start_m: FloatArray, nodes: Sequence[Node], time_budget_s: float = 5.0) -> _Tour:
+    """Nearest neighbour, then local search alternating with whole-path re-splits while they help."""
+    import time
+
+    order, rev = _greedy_edges(start_m, nodes)
+    tour = _Tour(start_m, order, rev, nodes)
+    deadline = time.perf_counter() + time_budget_s
+    # Each round rebuilds the long-range candidates from the current long jumps.
+    for _ in range(30):
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0:
+            break
+        moved = _improve(tour, time_budget_s=remaining)
+        split = _best_split(tour)
+        if not moved and not split:
+            break
+    return tour
+
+
+def _visits(tour: _Tour, nodes: Sequence[Node]) -> list[Visit]:
+    out = []
+    for p, k in enumerate(tour.order):
+        nd = nodes[k]
+        r = tour.rev[p]
+        out.append(Visit(nd.component_id, r, nd.end_b_m if r else nd.end_a_m, nd.end_a_m if r else nd.end_b_m))
+    return out
+
+
+def _solve_with_chains(start_m: FloatArray, nodes: Sequence[Node], links: Sequence[Link]) -> list[Visit]:
+    """Solve over chains of joined components (each a node with two ends), then expand the chains."""
+    groups = chains([bool(np.allclose(nd.end_a_m, nd.end_b_m)) for nd in nodes], links)
+
+    def ends(k: int, at_b: bool) -> tuple[FloatArray, FloatArray]:
+        nd = nodes[k]
+        return (nd.end_b_m, nd.end_a_m) if at_b else (nd.end_a_m, nd.end_b_m)
+
+    supers = [Node(f"chain{g}", ends(*grp[0])[0], ends(*grp[-1])[1], index=g) for g, grp in enumerate(groups)]
+    visits = []
+    for v in _visits(_solve(start_m, supers), supers):
+        grp = groups[int(v.component_id[5:])]
+        for k, at_b in grp[::-1] if v.reversed else grp:
+            r = at_b != v.reversed
+            entry, exit_ = ends(k, r)
+            visits.append(Visit(nodes[k].component_id, r, entry, exit_))
+    return visits
+
+
+def order_nearest(nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = ()) -> list[Visit]:
+    if not nodes:
+        return []
+    start = lowest_point(nodes) if start_m is None else np.asarray(start_m, dtype=np.float64)
+    return _solve_with_chains(start, nodes, links)
+
+
+def order_bottom_up(
+    nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = (), layer_m: float = 0.25
+) -> list[Visit]:
+    """Thick height layers (by each node's lower end), bottom first, each a path from where the last ended.
+
+    Chains are kept together only within a layer: a link that crosses layers is cut.
+    """
+    if not nodes:
+        return []
+    here = lowest_point(nodes) if start_m is None else np.asarray(start_m, dtype=np.float64)
+    z = np.array([min(n.end_a_m[2], n.end_b_m[2]) for n in nodes])
+    layer = np.floor((z - z.min()) / layer_m).astype(int)
+    out: list[Visit] = []
+    for lv in np.unique(layer):
+        members = np.nonzero(layer == lv)[0]
+        local = {int(g): i for i, g in enumerate(members)}
+        sub = [nodes[int(i)] for i in members]
+        sub_links = [Link(local[lk.i], lk.end_i, local[lk.j], lk.end_j) for lk in links if lk.i in local and lk.j in local]
+        visits = _solve_with_chains(here, sub, sub_links)
+        out += visits
+        here = visits[-1].exit_m
+    return out
+
+
+def order_manual(nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = ()) -> list[Visit]:
+    """The layout's order, or ascending ``order_hint`` (unhinted components after, in layout order); ``links`` unused."""
+    if not nodes:
+        return []
+    ranked = sorted(nodes, key=lambda n: (n.order_hint is None, n.order_hint if n.order_hint is not None else 0, n.index))
+    here = lowest_point(nodes) if start_m is None else np.asarray(start_m, dtype=np.float64)
+    out = []
+    for nd in ranked:
+        r = bool(np.linalg.norm(nd.end_b_m - here) < np.linalg.norm(nd.end_a_m - here))
+        entry, exit_ = (nd.end_b_m, nd.end_a_m) if r else (nd.end_a_m, nd.end_b_m)
+        out.append(Visit(nd.component_id, r, entry, exit_))
+        here = exit_
+    return out
+
+
+def transit_length_m(visits: Sequence[Visit], start_m: FloatArray | None = None) -> float:
+    """Sum of straight distances between consecutive visits (from ``start_m`` if given)."""
+    total = 0.0
+    here = None if start_m is None else np.asarray(start_m)
+    for v in visits:
+        if here is not None:
+            total += float(np.linalg.norm(v.entry_m - here))
+        here = v.exit_m
+    return total
+
+
+STRATEGIES = {"nearest": order_nearest, "bottom_up": order_bottom_up, "manual": order_manual}

@@ -1,0 +1,300 @@
+"""The planning pipeline: layout + catalog -> one continuous, timed, rule-conformant trajectory.
+
+Stage 1 frames (:mod:`planner.geometry`), stage 2 order (:mod:`planner.ordering`),
+stage 3 per-component generation (:mod:`planner.generation`), stage 4 linking
+(:mod:`planner.linking`), then speeds (:mod:`planner.speeds`) and timing. The
+verification against the worst-case leak ensemble is :mod:`planner.verify`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planner.catalog import FeatureCatalog
+from planner.chains import Link, links_from_ports
+from planner.collision import ObstacleIndex
+from planner.errors import InputError, Problem
+from planner.generation import ComponentPaths, GenerationOptions, PathSegment, component_paths
+from planner.geometry import WorldLayout, build_world
+from planner.layout import LayoutFile
+from planner.leak_ensemble import Site, feature_site, run_site
+from planner.linking import TransitOptions, order_segments, plan_transit
+from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
+from planner.ordering import STRATEGIES, Node, Visit
+from planner.plan import OrderStep, Plan, Segment
+from planner.speeds import SpeedDesigner
+from rules.table import TABLE_SENSOR
+from simulator.sensor import SensorProfile
+from sniffpath.conventions import (
+    FloatArray,
+    R_world_probe_from_direction,
+    quat_wxyz_from_matrix,
+    quats_in_one_hemisphere,
+    transform_points,
+)
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    sensor: str = "XXS-H2"
+    min_rate_mln_min: float = 20.0
+    strategy: str | None = None
+    """Overrides the layout's strategy when set."""
+    required_margin: float = 1.0
+    """SM_kons every feature must reach (1 = just the threshold)."""
+    speed_floor_m_s: float = 0.005
+    """Below this speed a segment runs at the floor and holds a dwell instead."""
+    transit_speed_m_s: float = 0.05
+    n_directions: int = 8
+    repetitions: int = 5
+    seed: int = 0
+    order_time_budget_s: float = 3.0
+    generation: GenerationOptions = field(default_factory=GenerationOptions)
+    transit: TransitOptions = field(default_factory=TransitOptions)
+
+
+def _noop(_: str) -> None:
+    return None
+
+
+def sensor_from(catalog: FeatureCatalog, name: str) -> SensorProfile:
+    s = catalog.sensor_profile(name)
+    if s is None:
+        known = ", ".join(catalog.sensor_profile_names()) or "(none)"
+        raise InputError([Problem("sensor", f"unknown sensor profile {name!r}; known: {known}")])
+    return s
+
+
+def check_options(options: PlanOptions) -> None:
+    problems = []
+    if not np.isfinite(options.min_rate_mln_min) or options.min_rate_mln_min <= 0:
+        problems.append(Problem("min_rate_mln_min", f"must be > 0, got {options.min_rate_mln_min!r}"))
+    if options.strategy is not None and options.strategy not in STRATEGIES:
+        problems.append(Problem("strategy", f"must be one of {', '.join(STRATEGIES)}, got {options.strategy!r}"))
+    if not np.isfinite(options.required_margin) or options.required_margin <= 0:
+        problems.append(Problem("required_margin", f"must be > 0, got {options.required_margin!r}"))
+    if options.n_directions < 8:
+        problems.append(Problem("n_directions", f"must be at least 8, got {options.n_directions}"))
+    if problems:
+        raise InputError(problems)
+
+
+def ordering_nodes(world: WorldLayout) -> tuple[list[Node], list[Link]]:
+    """Stage 2 input: one node per component, and the links where pipes meet fitting ports."""
+    nodes = []
+    pipe_ends = []
+    ports = []
+    for k, c in enumerate(world.layout.components):
+        if isinstance(c, PipeSpec):
+            nodes.append(Node(c.id, c.axis_world_m[0], c.axis_world_m[-1], c.attributes.order_hint, c.index))
+            pipe_ends.append((k, c.axis_world_m[0], c.axis_world_m[-1]))
+        else:
+            nodes.append(Node(c.id, c.position_world_m, c.position_world_m, c.attributes.order_hint, c.index))
+            ft = world.fitting_types[c.fitting_type]
+            if ft.ports:
+                ports.append((k, transform_points(c.T_world_component, np.array([p.position_m for p in ft.ports]))))
+    return nodes, links_from_ports(pipe_ends, ports)
+
+
+def sites_of(component_id: str, world: WorldLayout, options: PlanOptions) -> list[Site]:
+    """The leak sites of a component: its sealing circles, or its pipe runs."""
+    c = world.layout.component(component_id)
+    body = world.bodies[component_id]
+    if isinstance(c, FittingSpec):
+        return [feature_site(f, body, options.min_rate_mln_min, options.n_directions) for f in world.features[component_id]]
+    return [run_site(r, body, options.min_rate_mln_min, options.n_directions) for r in world.runs[component_id]]
+
+
+class _Assembler:
+    """Appends segments and transits into the plan's pose arrays, with times."""
+
+    def __init__(self, obstacles: ObstacleIndex, options: PlanOptions) -> None:
+        self.obstacles = obstacles
+        self.options = options
+        self.pos: list[FloatArray] = []
+        self.dirs: list[FloatArray] = []
+        self.v: list[float] = []
+        self.t: list[float] = []
+        self.seg: list[int] = []
+        self.comp: list[str | None] = []
+        self.feat: list[str | None] = []
+        self.segments: list[Segment] = []
+        self.warnings: list[str] = []
+
+    def _append(self, p: FloatArray, d: FloatArray, v: float, comp: str | None, feat: str | None, hold_s: float = 0.0) -> float:
+        step = float(np.linalg.norm(p - self.pos[-1])) if self.pos else 0.0
+        dt = step / v if v > 0 else hold_s
+        self.t.append((self.t[-1] if self.t else 0.0) + dt)
+        self.pos.append(p)
+        self.dirs.append(d)
+        self.v.append(v)
+        self.seg.append(len(self.segments))
+        self.comp.append(comp)
+        self.feat.append(feat)
+        return step
+
+    def _close(
+        self,
+        start: int,
+        component_id: str | None,
+        feature_id: str | None,
+        topology: str | None,
+        kind: str,
+        v: float,
+        length: float,
+    ) -> None:
+        stop = len(self.pos)
+        duration = self.t[-1] - (self.t[start - 1] if start > 0 else 0.0) if stop > start else 0.0
+        self.segments.append(
+            Segment(len(self.segments), component_id, feature_id, topology, kind, v, length, duration, start, stop)
+        )
+
+    def transit_to(self, p: FloatArray, d: FloatArray, label: str) -> None:
+        if not self.pos:
+            return
+        a, da = self.pos[-1], self.dirs[-1]
+        if float(np.linalg.norm(p - a)) < 1e-9 and float(np.dot(d, da)) > 1 - 1e-9:
+            return
+        tr = plan_transit(a, da, p, d, self.obstacles, self.options.generation.probe, self.options.transit)
+        if not tr.clear:
+            self.warnings.append(f"transit {label}: no collision-free move found; the straight move is kept, check it on site")
+        start = len(self.pos)
+        length = 0.0
+        for q, dq in zip(tr.positions_m[1:], tr.pointing[1:], strict=True):
+            length += self._append(q, dq, self.options.transit_speed_m_s, None, None)
+        self._close(start, None, None, None, "transit", self.options.transit_speed_m_s, length)
+
+    def inspect(self, s: PathSegment, v: float, dwell_pose: int | None = None, dwell_s: float = 0.0) -> None:
+        cut = len(s.positions_m) if dwell_pose is None else dwell_pose + 1
+        parts = [(0, cut)] + ([] if dwell_pose is None else [(cut, len(s.positions_m))])
+        for n_part, (i0, i1) in enumerate(parts):
+            if i1 <= i0:
+                continue
+            start = len(self.pos)
+            length = 0.0
+            for i in range(i0, i1):
+                length += self._append(s.positions_m[i], s.pointing[i], v, s.component_id, s.feature_of_pose[i])
+            self._close(start, s.component_id, s.feature_id, s.topology, s.kind, v, length)
+            if n_part == 0 and dwell_pose is not None:
+                start = len(self.pos)
+                self._append(
+                    s.positions_m[dwell_pose],
+                    s.pointing[dwell_pose],
+                    0.0,
+                    s.component_id,
+                    s.feature_of_pose[dwell_pose],
+                    hold_s=dwell_s,
+                )
+                self._close(start, s.component_id, s.feature_id, s.topology, "dwell", 0.0, 0.0)
+
+
+def plan_world(
+    layout: Layout,
+    world: WorldLayout,
+    catalog: FeatureCatalog,
+    options: PlanOptions,
+    progress: Progress = _noop,
+    layout_data: dict[str, Any] | None = None,
+) -> Plan:
+    sensor = sensor_from(catalog, options.sensor)
+    obstacles = ObstacleIndex(world.bodies, layout.mounting_planes)
+    strategy = options.strategy or layout.strategy
+    t0 = time.perf_counter()
+    nodes, links = ordering_nodes(world)
+    order_fn = STRATEGIES[strategy]
+    visits: list[Visit] = order_fn(nodes, layout.start_world_m, links)
+    progress(f"order: {len(visits)} components by '{strategy}' in {time.perf_counter() - t0:.2f} s")
+    t1 = time.perf_counter()
+    designer = SpeedDesigner(sensor, options.required_margin, options.speed_floor_m_s, options.repetitions, options.seed)
+    asm = _Assembler(obstacles, options)
+    order_steps: list[OrderStep] = []
+    here = visits[0].entry_m if visits else np.zeros(3)
+    last_report = time.perf_counter()
+    for k, visit in enumerate(visits):
+        paths: ComponentPaths = component_paths(layout.component(visit.component_id), world, obstacles, options.generation)
+        asm.warnings += paths.warnings
+        segs = order_segments(here, paths.segments)
+        if not segs:
+            asm.warnings.append(f"{visit.component_id}: no reachable inspection pose; the component is not inspected")
+            order_steps.append(OrderStep(visit.component_id, visit.entry_m, visit.exit_m))
+            continue
+        sites = sites_of(visit.component_id, world, options) if sensor.name != TABLE_SENSOR else []
+        for s in segs:
+            relevant = [st for st in sites if st.feature_id == s.feature_id] if s.feature_id else sites
+            design = designer.design(s, relevant)
+            if design.dwell_pose is not None and not np.isfinite(design.dwell_s):
+                asm.warnings.append(
+                    f"{s.component_id}: {sensor.name} cannot reach SM_kons {options.required_margin:g} on this {s.kind} path even holding still"
+                )
+            asm.transit_to(s.positions_m[0], s.pointing[0], f"to {s.component_id}")
+            dwell_s = design.dwell_s if np.isfinite(design.dwell_s) else 0.0
+            asm.inspect(s, design.v_m_s, design.dwell_pose if dwell_s > 0 else None, dwell_s)
+        order_steps.append(OrderStep(visit.component_id, segs[0].positions_m[0], segs[-1].positions_m[-1]))
+        here = segs[-1].positions_m[-1]
+        if time.perf_counter() - last_report > 2.0:
+            progress(f"generate: {k + 1}/{len(visits)} components")
+            last_report = time.perf_counter()
+    progress(f"generate + link: {len(asm.pos)} poses, {len(asm.segments)} segments in {time.perf_counter() - t1:.2f} s")
+    if asm.pos:
+        dirs = np.array(asm.dirs)
+        R = np.stack([R_world_probe_from_direction(d / np.linalg.norm(d)) for d in dirs])
+        wxyz = quats_in_one_hemisphere(quat_wxyz_from_matrix(R))
+        positions = np.array(asm.pos)
+    else:
+        wxyz = np.zeros((0, 4))
+        positions = np.zeros((0, 3))
+    return Plan(
+        layout_name=layout.name,
+        sensor=sensor.name,
+        min_rate_mln_min=options.min_rate_mln_min,
+        strategy=strategy,
+        order=order_steps,
+        segments=asm.segments,
+        positions_world_m=positions,
+        wxyz=wxyz,
+        v_m_s=np.array(asm.v),
+        t_s=np.array(asm.t),
+        segment_of_pose=np.array(asm.seg, dtype=np.int64),
+        component_of_pose=asm.comp,
+        feature_of_pose=asm.feat,
+        warnings=list(dict.fromkeys(asm.warnings)),
+        layout=layout_data,
+    )
+
+
+def prepare(layout_file: LayoutFile, catalog: FeatureCatalog) -> tuple[Layout, WorldLayout]:
+    """Stage 1: resolve units and poses, check fitting types, put everything in the world frame."""
+    layout = resolve_layout(layout_file)
+    check_fitting_types(layout, catalog)
+    return layout, build_world(layout, catalog)
+
+
+def plan_layout(
+    layout_file: LayoutFile, catalog: FeatureCatalog, options: PlanOptions | None = None, progress: Progress = _noop
+) -> Plan:
+    """Plan a validated layout file against a feature catalog."""
+    options = options or PlanOptions()
+    check_options(options)
+    sensor_from(catalog, options.sensor)
+    t0 = time.perf_counter()
+    layout, world = prepare(layout_file, catalog)
+    progress(f"frames: {len(layout.components)} components in the world frame in {time.perf_counter() - t0:.2f} s")
+    return plan_world(layout, world, catalog, options, progress, layout_file.model_dump(mode="json", exclude_none=True))
+
+
+def straight_only(layout_file: LayoutFile) -> LayoutFile:
+    """The layout with every component forced to the straight path: the scan an operator makes without SniffPath."""
+    data = layout_file.model_dump(mode="json", exclude_none=True)
+    for c in data["components"]:
+        attrs = c.setdefault("attributes", {})
+        attrs["mode"] = "straight"
+        attrs["force"] = True
+        attrs.pop("access_direction", None)
+    return LayoutFile.model_validate(data)

@@ -1,0 +1,142 @@
+"""The path geometries the rules prescribe, as pure functions of a few numbers.
+
+- straight: a line at a stand-off, the probe along the surface normal;
+- plunging: along a pipe, the tip repeatedly dips into the near-surface zone and
+  back out — the study's plunging path is about 13 % longer than the straight line
+  (paper Sec. res:eval), which fixes the dip depth for a given wavelength;
+- plunging loop: round a sealing circle in its plane, the tip dipping toward the
+  joint on several lobes — about 90 mm per sealing point on the study's fitting.
+
+Each builder returns tip positions ``(N, 3)`` (metres, world frame) and the unit
+directions ``(N, 3)`` the probe points along (probe +z, toward the surface).
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import numpy as np
+from scipy.optimize import brentq
+
+from sniffpath.conventions import FloatArray, any_perpendicular
+
+PLUNGING_LENGTH_FACTOR: Final = 1.13
+"""Plunging path length over the straight line (paper Sec. res:eval: 'about 13 percent longer')."""
+PLUNGING_WAVELENGTH_M: Final = 0.04
+"""Axial distance between two dips of the plunging path."""
+LOOP_LENGTH_PER_POINT_M: Final = 0.09
+"""Plunging loop length per sealing point (paper Sec. res:eval: '90 mm per sealing point')."""
+LOOP_LOBES: Final = 4
+STRAIGHT_LENGTH_PER_POINT_M: Final = 0.02
+"""Straight pass length per sealing point (paper Sec. res:eval: '20 mm for a straight pass')."""
+
+
+def straight_line(
+    start_m: FloatArray, end_m: FloatArray, pointing: FloatArray, spacing_m: float
+) -> tuple[FloatArray, FloatArray]:
+    """Tip positions from ``start_m`` to ``end_m`` (both ``(3,)``) every ``spacing_m`` or closer, all pointing along ``pointing``."""
+    length = float(np.linalg.norm(end_m - start_m))
+    n = max(2, int(np.ceil(length / spacing_m)) + 1)
+    s = np.linspace(0.0, 1.0, n)
+    pos = start_m + s[:, None] * (end_m - start_m)
+    return pos, np.broadcast_to(pointing / np.linalg.norm(pointing), pos.shape).copy()
+
+
+def _wave_length_factor(depth_m: float, wavelength_m: float) -> float:
+    """Length of one period of d(s) = depth/2 (1 - cos 2πs/λ) over λ (numerical)."""
+    s = np.linspace(0.0, wavelength_m, 801)
+    d = 0.5 * depth_m * (1.0 - np.cos(2 * np.pi * s / wavelength_m))
+    return float(np.hypot(np.diff(s), np.diff(d)).sum() / wavelength_m)
+
+
+def plunge_depth_m(wavelength_m: float = PLUNGING_WAVELENGTH_M, length_factor: float = PLUNGING_LENGTH_FACTOR) -> float:
+    """Dip depth that makes the plunging path ``length_factor`` times the straight line."""
+    return float(brentq(lambda dep: _wave_length_factor(dep, wavelength_m) - length_factor, 1e-6, wavelength_m))
+
+
+def plunging_line(
+    axis_start_m: FloatArray,
+    axis_end_m: FloatArray,
+    outward: FloatArray,
+    near_m: float,
+    spacing_m: float,
+    wavelength_m: float = PLUNGING_WAVELENGTH_M,
+    length_factor: float = PLUNGING_LENGTH_FACTOR,
+) -> tuple[FloatArray, FloatArray]:
+    """A plunging path beside an axis from ``axis_start_m`` to ``axis_end_m``.
+
+    ``outward`` (3,) is the unit side the probe works from (perpendicular to the
+    axis); ``near_m`` the distance of the near-surface zone from the axis (pipe
+    radius + stand-off). The tip dips to ``near_m`` at the start and every
+    wavelength, and backs off by the depth between. The probe points at the axis.
+    """
+    axis = axis_end_m - axis_start_m
+    length = float(np.linalg.norm(axis))
+    depth = plunge_depth_m(wavelength_m, length_factor)
+    # Whole periods keep the path ending in the near zone; at least one period.
+    periods = max(1, round(length / wavelength_m))
+    lam = length / periods
+    depth *= lam / wavelength_m  # same slope, so the same length factor
+    n = max(2, int(np.ceil(length * length_factor / spacing_m)) + 1)
+    s = np.linspace(0.0, length, n)
+    d = near_m + 0.5 * depth * (1.0 - np.cos(2 * np.pi * s / lam))
+    u = axis / length
+    out = outward - np.dot(outward, u) * u
+    out /= np.linalg.norm(out)
+    pos = axis_start_m + s[:, None] * u + d[:, None] * out
+    return pos, np.broadcast_to(-out, pos.shape).copy()
+
+
+def _loop_points(near_m: float, depth_m: float, lobes: int, n: int) -> tuple[FloatArray, FloatArray]:
+    theta = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    r = near_m + 0.5 * depth_m * (1.0 - np.cos(lobes * theta))
+    return theta, r
+
+
+def _loop_length(near_m: float, depth_m: float, lobes: int) -> float:
+    theta, r = _loop_points(near_m, depth_m, lobes, 2000)
+    x, y = r * np.cos(theta), r * np.sin(theta)
+    return float(np.hypot(np.diff(np.append(x, x[0])), np.diff(np.append(y, y[0]))).sum())
+
+
+def loop_depth_m(near_m: float, target_length_m: float = LOOP_LENGTH_PER_POINT_M, lobes: int = LOOP_LOBES) -> float:
+    """Dip depth that makes a loop at ``near_m`` about ``target_length_m`` long (0 if the circle alone is longer)."""
+    if _loop_length(near_m, 0.0, lobes) >= target_length_m:
+        return 0.0
+    return float(brentq(lambda dep: _loop_length(near_m, dep, lobes) - target_length_m, 0.0, target_length_m))
+
+
+def plunging_loop(
+    centre_m: FloatArray,
+    axis: FloatArray,
+    near_m: float,
+    spacing_m: float,
+    start_direction: FloatArray | None = None,
+    target_length_m: float = LOOP_LENGTH_PER_POINT_M,
+    lobes: int = LOOP_LOBES,
+) -> tuple[FloatArray, FloatArray]:
+    """A plunging loop round a circle (centre ``(3,)``, unit ``axis`` ``(3,)``) in its plane.
+
+    The tip runs once round at ``near_m`` from the centre, dipping in and out on
+    ``lobes`` lobes; the probe points at the centre (radially inward, the surface
+    normal of the joint). It starts on ``start_direction`` (projected into the plane;
+    default: a fixed perpendicular). The closing pose is not repeated.
+    """
+    a = axis / np.linalg.norm(axis)
+    u = any_perpendicular(a) if start_direction is None else start_direction - np.dot(start_direction, a) * a
+    if np.linalg.norm(u) < 1e-9:
+        u = any_perpendicular(a)
+    u = u / np.linalg.norm(u)
+    w = np.cross(a, u)
+    depth = loop_depth_m(near_m, target_length_m, lobes)
+    length = _loop_length(near_m, depth, lobes)
+    n = max(8, int(np.ceil(length / spacing_m)))
+    theta, r = _loop_points(near_m, depth, lobes, n)
+    radial = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * w
+    pos = centre_m + r[:, None] * radial
+    return pos, -radial
+
+
+def polyline_length_m(points_m: FloatArray) -> float:
+    """Length of a polyline ``(N, 3)``."""
+    return float(np.linalg.norm(np.diff(points_m, axis=0), axis=1).sum()) if len(points_m) > 1 else 0.0
