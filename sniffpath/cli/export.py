@@ -33,7 +33,7 @@ def _ur_pose(text: str) -> list[float]:
     return values
 
 
-def add_export_options(p: argparse.ArgumentParser, *, with_format: bool = True) -> None:
+def add_export_options(p: argparse.ArgumentParser, *, with_format: bool = True, with_catalog: bool = True) -> None:
     """The options every command that exports shares (``export`` and ``plan``)."""
     from planner.exports import FORMATS
 
@@ -55,7 +55,8 @@ def add_export_options(p: argparse.ArgumentParser, *, with_format: bool = True) 
     p.add_argument(
         "--blend-radius", type=float, default=0.0, help="urscript: movel blend radius r in m (default 0: stop at each pose)"
     )
-    p.add_argument("--catalog", help="glb: catalogue file for fitting bodies; default: the built-in seed catalogue")
+    if with_catalog:
+        p.add_argument("--catalog", help="glb: catalogue file for fitting bodies; default: the built-in seed catalogue")
     p.add_argument("--sidecar", help="ROS formats: where the per-pose speed sidecar goes (default: next to the output)")
 
 
@@ -108,7 +109,7 @@ def write_export(result: object, output: str | None, sidecar: str | None = None)
 def export_kwargs(args: argparse.Namespace) -> dict[str, object]:
     """The keyword arguments of :func:`planner.exports.export_plan` from parsed options."""
     catalog = None
-    if args.catalog:
+    if getattr(args, "catalog", None):
         from planner.catalog_file import catalog_from_file
 
         catalog = catalog_from_file(args.catalog)
