@@ -3,7 +3,13 @@
 - straight: a line at a stand-off, the probe along the surface normal;
 - plunging: along a pipe, the tip repeatedly dips into the near-surface zone and
   back out — the study's plunging path is about 13 % longer than the straight line
-  (paper Sec. res:eval), which fixes the dip depth for a given wavelength;
+  (paper Sec. res:eval), which fixes the dip depth for a given wavelength. This is
+  the paper's "laterally plunging path" on a vertical pipe: the probe, held
+  laterally (horizontal, at the axis), "repeatedly enters the high-concentration
+  region near the surface" (Sec. res:dynamic:vertical) — a radial in-and-out
+  motion, not a swing round the pipe at constant radius (which would stay in the
+  near zone all along and so would not "repeatedly enter" it).
+  ``simulator.paper_cases`` builds the paper's rows with these same functions;
 - plunging loop: round a sealing circle in its plane, the tip dipping toward the
   joint on several lobes — about 90 mm per sealing point on the study's fitting.
 

@@ -7,22 +7,27 @@ Setups (the paper gives the topology, path and probe; what it leaves open is
 fixed here and documented in docs/physics.md):
 
 - **vertical pipe** — 1 mm hole blowing horizontally (+y); the scan line is on the
-  *far* side (-y), facing away from the leak (paper Sec. res:dynamic:vertical).
-  Straight: 5 mm stand-off, from 100 mm below to 150 mm above the leak, upward.
-  Plunging ("laterally plunging"): in the near-surface zone (1.5 mm stand-off),
-  swinging round the pipe sideways on a 40 mm wavelength with the amplitude that
-  makes it 13 % longer than the straight line (paper Sec. res:eval).
-- **horizontal pipe** — 1 mm hole blowing sideways (90°, the worst direction);
-  straight scan along the top zenith at 5 mm stand-off, ±100 mm. Vertical probe
-  points down; horizontal probe points across the pipe, away from the leak side.
+  *far* side (-y), facing away from the leak (paper Sec. res:dynamic:vertical),
+  from 100 mm below to 150 mm above the leak, upward, probe at the axis.
+  Straight: 5 mm stand-off. Plunging ("laterally plunging"):
+  :func:`rules.path_shapes.plunging_line` on the same side — the tip dips radially
+  into the near-surface zone (2 mm) and backs off on a ~40 mm wavelength, 13 %
+  longer than the straight line (paper Sec. res:eval).
+- **horizontal pipe** — 1 mm hole at 0, 90 and 180° from the upward vertical
+  (paper Sec. res:dynamic:orientation: the outflow direction is a further variable
+  of these passes), pooled in one row; straight scan along the top zenith at 5 mm
+  stand-off, ±100 mm. Vertical probe points down; horizontal probe points across
+  the pipe, away from the 90° hole.
 - **fittings** — a gap leak at one nut (no ferrules), split 0.7 / 0.3 between the
   nut-to-tube transition (dominant, paper Sec. res:static) and the nut-to-body
   joint; dominant outflow downward on the horizontal fitting and on the far side
   of the scan line on the vertical one (the worst cases). Straight: 5 mm above
-  (or beside) the nut, from 100 mm before to 80 mm after the leaking nut. Plunging
-  loop: about 90 mm per sealing point (paper Sec. res:eval) — once round the
-  tube 2 mm outside the nut face at 2 mm stand-off, dipping in on 4 lobes,
-  entered from and left toward 60 mm away.
+  (or beside) the nut, from 100 mm before to 80 mm after the leaking nut
+  (start and end segments outside the leak's influence, paper Sec. methods:protocols).
+  Plunging loop: :func:`rules.path_shapes.plunging_loop`, about 90 mm per sealing
+  point (paper Sec. res:eval), once round the tube transition at 2 mm stand-off,
+  3.5 mm outside the nut face (where the planner puts it so the probe rod clears
+  the nut), entered from and left toward 60 mm away.
 """
 
 from __future__ import annotations
@@ -32,9 +37,9 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
-from scipy.optimize import brentq
 
 from rules.margin import sm_kons
+from rules.path_shapes import plunging_line, plunging_loop, straight_line
 from simulator.bodies import Cylinder
 from simulator.calibration import FieldParams
 from simulator.leaks import Leak
@@ -45,11 +50,17 @@ TUBE_RADIUS_M: Final = 0.00635 / 2
 NUT_RADIUS_M: Final = 0.00714
 BODY_HEX_RADIUS_M: Final = 0.00635
 STRAIGHT_STANDOFF_M: Final = 0.005
-PLUNGE_NEAR_STANDOFF_M: Final = 0.0015
-PLUNGE_WAVELENGTH_M: Final = 0.040
-PLUNGE_LENGTH_FACTOR: Final = 1.13
-LOOP_LENGTH_M: Final = 0.090
-LOOP_LOBES: Final = 4
+"""Straight scans keep clear of the surface (the 6 mm probe, positioning tolerance); only plunging enters the near zone."""
+PLUNGE_NEAR_STANDOFF_M: Final = 0.002
+"""The near-surface zone a plunging path dips into: the planner's default stand-off (planner.generation)."""
+NUT_FACE_M: Final = 22.6e-3
+"""Axial distance of the outer nut face (nut-to-tube transition) from the union's centre."""
+TRANSITION_RADIUS_M: Final = 3.4e-3
+LOOP_AXIAL_SHIFT_M: Final = 0.0035
+"""The loop's plane off the nut face: probe radius 3 mm + 0.5 mm, the planner's first collision-free shift."""
+PATH_SPACING_M: Final = 0.001
+HORIZONTAL_PIPE_OUTFLOWS_DEG: Final = (0.0, 90.0, 180.0)
+"""Outflow angles from the upward vertical of the horizontal-pipe hole (paper Sec. res:dynamic:orientation)."""
 RATE_MLN_MIN: Final = 20.0
 GAP_SHARES: Final = (0.7, 0.3)
 
@@ -73,6 +84,12 @@ class PaperCase:
     positions_world_m: FloatArray
     probe_axes_world: FloatArray
     setup: str
+    pooled_leaks: tuple[tuple[Leak, ...], ...] = ()
+    """Alternative leak configurations pooled in one row (repetitions split evenly); empty: ``leaks`` only."""
+
+    @property
+    def leak_sets(self) -> tuple[tuple[Leak, ...], ...]:
+        return self.pooled_leaks or (self.leaks,)
 
     def times_s(self, v_m_s: float) -> FloatArray:
         """Time at each pose for constant speed ``v_m_s`` along the path."""
@@ -125,148 +142,89 @@ def union_body(axis: FloatArray, tube_m: float = 0.2) -> tuple[Cylinder, ...]:
     )
 
 
-def line(a: FloatArray, b: FloatArray, spacing_m: float = 0.001) -> FloatArray:
-    n = max(2, math.ceil(float(np.linalg.norm(b - a)) / spacing_m) + 1)
-    s = np.linspace(0.0, 1.0, n)
-    return np.asarray(a + s[:, None] * (b - a), dtype=np.float64)
+def line(a: FloatArray, b: FloatArray, spacing_m: float = PATH_SPACING_M) -> FloatArray:
+    """Tip positions ``(N, 3)`` from ``a`` to ``b`` at most ``spacing_m`` apart (the shape of :func:`rules.path_shapes.straight_line`)."""
+    return straight_line(a, b, b - a, spacing_m)[0]
 
 
-def _wave_factor(depth: float, lam: float) -> float:
-    s = np.linspace(0.0, lam, 801)
-    d = 0.5 * depth * (1 - np.cos(2 * np.pi * s / lam))
-    return float(np.hypot(np.diff(s), np.diff(d)).sum() / lam)
-
-
-def plunge_depth_m(lam: float = PLUNGE_WAVELENGTH_M, factor: float = PLUNGE_LENGTH_FACTOR) -> float:
-    """Dip depth that makes the plunging path ``factor`` times the straight line."""
-    return float(brentq(lambda d: _wave_factor(d, lam) - factor, 1e-6, lam))
-
-
-def plunging_line(start: FloatArray, end: FloatArray, outward: FloatArray, near_m: float, spacing_m: float = 0.001) -> FloatArray:
-    """Tip positions ``(N, 3)`` beside an axis line ``start -> end``: at ``near_m`` every wavelength, backed off between."""
-    length = float(np.linalg.norm(end - start))
-    u = (end - start) / length
-    depth = plunge_depth_m()
-    n = max(2, math.ceil(length * PLUNGE_LENGTH_FACTOR / spacing_m) + 1)
-    s = np.linspace(0.0, length, n)
-    d = near_m + 0.5 * depth * (1 - np.cos(2 * np.pi * s / PLUNGE_WAVELENGTH_M))
-    return np.asarray(start + s[:, None] * u + d[:, None] * outward, dtype=np.float64)
-
-
-def lateral_plunging_line(
-    start: FloatArray, end: FloatArray, side: FloatArray, axis: FloatArray, near_m: float, spacing_m: float = 0.001
-) -> FloatArray:
-    """Along a vertical pipe in the near-surface zone (``near_m`` from the axis), swinging round it laterally.
-
-    The azimuth from ``side`` follows ``phi_a sin(2 pi s / lambda)`` with the amplitude
-    that makes the path :data:`PLUNGE_LENGTH_FACTOR` times the straight line.
-    """
-    length = float(np.linalg.norm(end - start))
-    u = (end - start) / length
-    w = np.cross(axis, side)
-    amp_arc = float(brentq(lambda a: _sine_factor(a) - PLUNGE_LENGTH_FACTOR, 1e-6, PLUNGE_WAVELENGTH_M))
-    n = max(2, math.ceil(length * PLUNGE_LENGTH_FACTOR / spacing_m) + 1)
-    s = np.linspace(0.0, length, n)
-    phi = (amp_arc / near_m) * np.sin(2 * np.pi * s / PLUNGE_WAVELENGTH_M)
-    radial = np.cos(phi)[:, None] * side + np.sin(phi)[:, None] * w
-    return np.asarray(start + s[:, None] * u + near_m * radial, dtype=np.float64)
-
-
-def _sine_factor(amp: float, lam: float = PLUNGE_WAVELENGTH_M) -> float:
-    s = np.linspace(0.0, lam, 801)
-    y = amp * np.sin(2 * np.pi * s / lam)
-    return float(np.hypot(np.diff(s), np.diff(y)).sum() / lam)
-
-
-def _loop(near_m: float, depth: float, n: int) -> tuple[FloatArray, FloatArray]:
-    th = np.linspace(0.0, 2 * np.pi, n)
-    return th, near_m + 0.5 * depth * (1 - np.cos(LOOP_LOBES * th))
-
-
-def _loop_len(near_m: float, depth: float) -> float:
-    th, r = _loop(near_m, depth, 2001)
-    return float(np.hypot(np.diff(r * np.cos(th)), np.diff(r * np.sin(th))).sum())
-
-
-def plunging_loop(
-    centre: FloatArray, axis: FloatArray, start_dir: FloatArray, near_m: float, spacing_m: float = 0.001
-) -> tuple[FloatArray, FloatArray]:
-    """A loop round ``axis`` at ``centre`` about :data:`LOOP_LENGTH_M` long; positions and inward probe axes ``(N, 3)``."""
-    depth = (
-        0.0
-        if _loop_len(near_m, 0.0) >= LOOP_LENGTH_M
-        else float(brentq(lambda d: _loop_len(near_m, d) - LOOP_LENGTH_M, 0.0, 0.1))
-    )
-    n = max(16, math.ceil(LOOP_LENGTH_M / spacing_m))
-    th, r = _loop(near_m, depth, n)
-    w = np.cross(axis, start_dir)
-    radial = np.cos(th)[:, None] * start_dir + np.sin(th)[:, None] * w
-    return np.asarray(centre + r[:, None] * radial, dtype=np.float64), np.asarray(-radial, dtype=np.float64)
-
-
-def _gap_leaks(axis: FloatArray, outflow: FloatArray, body: tuple[Cylinder, ...]) -> tuple[Leak, ...]:
+def _gap_leaks(axis: FloatArray, outflow: FloatArray, body: tuple[Cylinder, ...], rate_mln_min: float) -> tuple[Leak, ...]:
     """Nut a (at -axis): 0.7 at the nut-to-tube transition (r 3.4 mm), 0.3 at the nut-to-body joint (r 5.6 mm)."""
     return (
-        Leak(-22.6e-3 * axis, outflow, "gap", RATE_MLN_MIN * GAP_SHARES[0], body, axis, radius_m=3.4e-3),
-        Leak(-6.5e-3 * axis, outflow, "gap", RATE_MLN_MIN * GAP_SHARES[1], body, axis, radius_m=5.6e-3),
+        Leak(-NUT_FACE_M * axis, outflow, "gap", rate_mln_min * GAP_SHARES[0], body, axis, radius_m=TRANSITION_RADIUS_M),
+        Leak(-6.5e-3 * axis, outflow, "gap", rate_mln_min * GAP_SHARES[1], body, axis, radius_m=5.6e-3),
     )
+
+
+def _outflow(theta_deg: float, up: FloatArray, side: FloatArray) -> FloatArray:
+    th = math.radians(theta_deg)
+    return np.asarray(math.cos(th) * up + math.sin(th) * side, dtype=np.float64)
 
 
 def build_case(topology: str, path: str, probe: str, rate_mln_min: float = RATE_MLN_MIN) -> PaperCase:
-    """The configuration of one row (see the module docstring for what each is)."""
-    scale = rate_mln_min / RATE_MLN_MIN
+    """The configuration of one row (see the module docstring for what each is).
+
+    Paths come from :mod:`rules.path_shapes`, the builders the planner uses, so the
+    simulator validates exactly the shapes the planner generates.
+    """
     if topology == "vertical_pipe":
         body = pipe_body(Z)
         leak = Leak(TUBE_RADIUS_M * Y, Y, "hole", rate_mln_min, body, Z)
-        a, b = np.array([0, 0, -0.10]), np.array([0, 0, 0.15])
+        a, b = np.array([0.0, 0.0, -0.10]), np.array([0.0, 0.0, 0.15])
         if path == "straight":
-            pos = line(a, b) - (TUBE_RADIUS_M + STRAIGHT_STANDOFF_M) * Y
-            axes = np.tile(Y, (len(pos), 1))
+            off = -(TUBE_RADIUS_M + STRAIGHT_STANDOFF_M) * Y
+            pos, axes = straight_line(a + off, b + off, Y, PATH_SPACING_M)
         else:
-            pos = lateral_plunging_line(a, b, -Y, Z, TUBE_RADIUS_M + PLUNGE_NEAR_STANDOFF_M)
-            radial = pos - (pos @ Z)[:, None] * Z
-            axes = -radial / np.linalg.norm(radial, axis=1)[:, None]
-        setup = "1 mm hole blowing +y; scan on the far side (-y), upward; probe pointing at the axis"
+            pos, axes = plunging_line(a, b, -Y, TUBE_RADIUS_M + PLUNGE_NEAR_STANDOFF_M, PATH_SPACING_M)
+        setup = (
+            "1 mm hole blowing +y at z = 0; scan on the far side (-y) from z = -100 to +150 mm, upward, probe at the axis; "
+            + (
+                f"straight at {STRAIGHT_STANDOFF_M * 1e3:g} mm stand-off"
+                if path == "straight"
+                else f"plunging (rules.path_shapes.plunging_line): radial dips to {PLUNGE_NEAR_STANDOFF_M * 1e3:g} mm"
+            )
+        )
         return PaperCase(topology, path, probe, (leak,), pos, axes, setup)
     if topology == "horizontal_pipe":
         body = pipe_body(X)
-        leak = Leak(TUBE_RADIUS_M * Y, Y, "hole", rate_mln_min, body, X)
-        h = TUBE_RADIUS_M + STRAIGHT_STANDOFF_M
-        pos = line(np.array([-0.1, 0, h]), np.array([0.1, 0, h]))
-        axes = np.tile(-Z if probe == "vertical" else -Y, (len(pos), 1))
-        setup = "1 mm hole blowing sideways (90°, +y); straight along the zenith; " + (
-            "probe pointing down" if probe == "vertical" else "probe horizontal across the pipe (-y)"
+        sets = tuple(
+            (Leak(TUBE_RADIUS_M * n, n, "hole", rate_mln_min, body, X),)
+            for n in (_outflow(d, Z, Y) for d in HORIZONTAL_PIPE_OUTFLOWS_DEG)
         )
-        return PaperCase(topology, path, probe, (leak,), pos, axes, setup)
+        h = TUBE_RADIUS_M + STRAIGHT_STANDOFF_M
+        pointing = -Z if probe == "vertical" else -Y
+        pos, axes = straight_line(np.array([-0.1, 0, h]), np.array([0.1, 0, h]), pointing, PATH_SPACING_M)
+        setup = (
+            "1 mm hole at 0/90/180° (pooled: repetitions split evenly, sigma over all passes); straight along the zenith "
+            f"at {STRAIGHT_STANDOFF_M * 1e3:g} mm, ±100 mm; "
+            + ("probe pointing down" if probe == "vertical" else "probe horizontal across the pipe (-y, away from the 90° hole)")
+        )
+        return PaperCase(topology, path, probe, sets[1], pos, axes, setup, sets)
     if topology in ("horizontal_fitting", "vertical_fitting"):
         axis = X if topology == "horizontal_fitting" else Z
         outflow = -Z if topology == "horizontal_fitting" else Y
         side = Z if topology == "horizontal_fitting" else -Y  # where the straight pass runs
         body = union_body(axis)
-        leaks = tuple(
-            Leak(lk.position_world_m, lk.outflow_world, lk.geometry, lk.rate_mln_min * scale, body, axis, lk.radius_m)
-            for lk in _gap_leaks(axis, outflow, body)
-        )
+        leaks = _gap_leaks(axis, outflow, body, rate_mln_min)
         if path == "straight":
             h = NUT_RADIUS_M + STRAIGHT_STANDOFF_M
-            pos = line(-0.12 * axis + h * side, 0.06 * axis + h * side)
             probe_dir = -side if probe in ("vertical", "axial") else -Y
-            axes = np.tile(probe_dir, (len(pos), 1))
+            pos, axes = straight_line(-0.12 * axis + h * side, 0.06 * axis + h * side, probe_dir, PATH_SPACING_M)
             setup = "gap at nut a (0.7 tube transition / 0.3 body joint), dominant outflow " + (
                 "down; straight pass above the nut" if topology == "horizontal_fitting" else "+y; straight line on the -y side"
             )
         else:
-            centre = -(22.6e-3 + 2e-3) * axis
-            loop, loop_axes = plunging_loop(centre, axis, side, TUBE_RADIUS_M + 2e-3)
-            far = loop[0] + 0.06 * side
-            approach = line(far, loop[0])[:-1]
-            leave = line(loop[-1], loop[-1] + 0.06 * side)[1:]
-            pos = np.vstack([approach, loop, leave])
-            axes = np.vstack([np.tile(-side, (len(approach), 1)), loop_axes, np.tile(-side, (len(leave), 1))])
+            centre = -(NUT_FACE_M + LOOP_AXIAL_SHIFT_M) * axis
+            loop, loop_axes = plunging_loop(centre, axis, TRANSITION_RADIUS_M + PLUNGE_NEAR_STANDOFF_M, PATH_SPACING_M, side)
+            loop, loop_axes = np.vstack([loop, loop[:1]]), np.vstack([loop_axes, loop_axes[:1]])  # close the loop
+            approach, _ = straight_line(loop[0] + 0.06 * side, loop[0], -side, PATH_SPACING_M)
+            leave, _ = straight_line(loop[-1], loop[-1] + 0.06 * side, -side, PATH_SPACING_M)
+            pos = np.vstack([approach[:-1], loop, leave[1:]])
+            axes = np.vstack([np.tile(-side, (len(approach) - 1, 1)), loop_axes, np.tile(-side, (len(leave) - 1, 1))])
             setup = (
                 "gap at nut a, dominant outflow "
                 + ("down" if topology == "horizontal_fitting" else "+y")
-                + "; plunging loop round the tube transition"
+                + "; plunging loop (rules.path_shapes.plunging_loop) round the tube transition, "
+                f"{LOOP_AXIAL_SHIFT_M * 1e3:g} mm off the nut face, dipping to {PLUNGE_NEAR_STANDOFF_M * 1e3:g} mm"
             )
         return PaperCase(topology, path, probe, leaks, pos, axes, setup)
     raise ValueError(f"unknown topology {topology!r}")
@@ -325,9 +283,12 @@ def run_case(
     prm = CALIBRATION if params is None else params
     case = build_case(topology, path, probe, rate_mln_min)
     t = case.times_s(v_mm_s * 1e-3)
-    pk = combined_peaks(
-        case.positions_world_m, t, case.leaks, sens, repetitions, seed, probe_axes_world=case.probe_axes_world, params=prm
-    )
+    sets = case.leak_sets
+    counts = [repetitions // len(sets) + (1 if k < repetitions % len(sets) else 0) for k in range(len(sets))]
+    pk = np.concatenate([
+        combined_peaks(case.positions_world_m, t, leaks, sens, n, seed + k, probe_axes_world=case.probe_axes_world, params=prm)
+        for k, (leaks, n) in enumerate(zip(sets, counts, strict=True)) if n > 0
+    ])  # fmt: skip
     sigma = float(np.std(pk, ddof=1)) if len(pk) > 1 else 0.0
     return CaseResult(
         topology, path, probe, float(v_mm_s), float(rate_mln_min), float(pk.mean()), sigma,
