@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from simulator.bodies import Cylinder
 from simulator.dynamics import SensorState
 from simulator.ensemble import ensemble_peaks
 from simulator.fields import AnalyticLeakField, MeasuredGridField
@@ -68,7 +69,21 @@ def main() -> None:
     for i in range(calls):
         ensemble_peaks(loop, tl, leaks, XXS_H2, 5, seed=i)
     te = time.perf_counter() - t0
-    print(f"10,000 leak passes (1,250 calls x 8 directions, 150 poses, 5 repetitions): {te:.2f} s")
+    print(f"10,000 leak passes, same poses (1,250 calls x 8 directions, 150 poses, 5 repetitions): {te:.2f} s")
+
+    # Distinct configurations: new leak objects and a new loop every call (no path reuse);
+    # the local plume configuration repeats (one fitting type), as in a plan.
+    def distinct(i: int) -> None:
+        shift = np.array([0.0, 0.0, 0.001 * i])
+        moved = tuple(Cylinder(c.start_m + shift, c.end_m + shift, c.radius_m) for c in body)
+        lk = [Leak(lk0.position_world_m + shift, lk0.outflow_world, "gap", 20.0, moved, X, radius_m=3.4e-3) for lk0 in leaks]
+        ensemble_peaks(loop + shift, tl, lk, XXS_H2, 5, seed=i)
+
+    t0 = time.perf_counter()
+    for i in range(calls):
+        distinct(i)
+    td = time.perf_counter() - t0
+    print(f"10,000 leak passes, distinct poses and leak objects: {td:.2f} s")
     print(f"ratio analytic/grid pass: {ta / tg:.2f}")
 
 

@@ -1,19 +1,27 @@
-"""Fit the analytic field's free parameters; ``python -m simulator.calibrate [--iterations N]``.
+"""Fit the analytic field's free parameters; ``python -m simulator.calibrate [--max-evaluations N]``.
 
 Fitted to, and only to:
 
 1. the 10 mm/s rows of paper Table res:eval — mean registered peak AND scatter
    (sigma over repetitions), XXS-H2 cell, 20 mln/min, the setups of
-   :mod:`simulator.paper_cases`;
+   :mod:`simulator.paper_cases` (:func:`simulator.paper_cases.run_case`);
 2. static-map statements of paper Sec. res:static (DESIGN §4):
    - the zenith above a horizontal pipe detects (>= 100 ppm, XXS-H2) a 20 mln/min
      hole for every outflow direction 0/90/180°;
-   - the mass spectrometer's stand-off above a sideways 20 mln/min slit is about 0.25 cm
-     (the highest point over the zenith still reading 50 ppm);
-   - fittings read high (> 100 ppm, XXS-H2) within 1.5–2 cm of the sealing points.
+   - fittings read high (> 100 ppm, XXS-H2) within 1.5–2 cm of the sealing points;
+3. the F_v anchor of paper Sec. rules:model: a scan over the upward hole retains
+   about 70 % / 21 % of the static peak at 20 mm/s (T90 1 s / 8 s).
 
-The 30 mm/s results are withheld in the paper and are not used here: they are
-the model's predictions. Writes ``simulator/calibration.json``.
+The mass spectrometer's stand-off (0.25 cm at the sideways 20 mln/min slit) is
+reported, not fitted: it contradicts the still-air diffusion bound (DESIGN §4).
+The 30 mm/s results are withheld in the paper and are not used here: they are the
+model's predictions. Also written: the mass spectrometer's *effective* T90,
+inferred from the paper's explicit statement (Sec. rules:model) that the model
+predicts negligible loss up to at least 200 mm/s.
+
+The optimiser is scipy's bounded ``least_squares`` (trust region reflective) in
+log-parameter space from the fixed start :data:`START`, so a rerun reproduces
+``simulator/calibration.json``. One run takes a few minutes on one core.
 """
 
 from __future__ import annotations
@@ -25,85 +33,94 @@ import sys
 from dataclasses import asdict, fields
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import brentq, least_squares
 
-from simulator.calibration import CALIBRATION_FILE, FieldParams, load_calibration
-from simulator.ensemble import combined_peaks
+from rules.velocity import REPRESENTATIVE_BASE_M, retained_fraction_profile, retained_fraction_triangle
+from simulator.calibration import CALIBRATION_FILE, FieldParams
 from simulator.fields import AnalyticLeakField
 from simulator.leaks import Leak
-from simulator.paper_cases import PAPER_10_MM_S, TUBE_RADIUS_M, X, Y, Z, build_case, pipe_body
-from simulator.sensor import ASM_310, XXS_H2
+from simulator.paper_cases import PAPER_10_MM_S, TUBE_RADIUS_M, X, Y, Z, pipe_body, run_case, union_body
+from simulator.sensor import ASM_310_STATED, XXS_H2
 
-FITTED = (
-    "sigma0_m",
-    "spread",
-    "rise_speed_m_s",
-    "capture_velocity_m_s",
-    "cling_strength",
-    "cling_length_m",
-    "jet_length_coeff",
-    "intensity_attached",
-    "intensity_free",
-    "correlation_time_s",
-    "gap_unevenness",
-)
-BOUNDS = {
-    "sigma0_m": (3e-4, 6e-3),
+BOUNDS: dict[str, tuple[float, float]] = {
+    "sigma0_m": (5e-4, 0.012),
     "spread": (0.02, 0.6),
     "rise_speed_m_s": (0.003, 0.3),
-    "capture_velocity_m_s": (0.005, 0.5),
-    "cling_strength": (0.0, 5.0),
+    "capture_velocity_m_s": (0.02, 2.0),
+    "cling_strength": (0.05, 10.0),
     "cling_length_m": (5e-4, 0.03),
-    "jet_length_coeff": (0.05, 5.0),
-    "intensity_attached": (0.0, 1.0),
-    "intensity_free": (0.0, 1.5),
+    "jet_length_coeff": (0.02, 5.0),
+    "wall_layer_m": (2e-4, 0.006),
+    "wall_layer_spread": (0.001, 0.3),
+    "wall_layer_length_m": (0.002, 0.08),
+    "intensity_attached": (0.01, 1.0),
+    "intensity_free": (0.01, 1.5),
     "correlation_time_s": (0.1, 20.0),
-    "gap_unevenness": (0.0, 0.99),
+    "gap_unevenness": (0.01, 0.99),
 }
+FITTED = tuple(BOUNDS)
+START: dict[str, float] = {
+    "sigma0_m": 0.00633552,
+    "spread": 0.1222,
+    "rise_speed_m_s": 0.0199761,
+    "capture_velocity_m_s": 0.423217,
+    "cling_strength": 2.21946,
+    "cling_length_m": 0.0046933,
+    "jet_length_coeff": 0.758743,
+    "wall_layer_m": 0.00106338,
+    "wall_layer_spread": 0.002,
+    "wall_layer_length_m": 0.00423656,
+    "intensity_attached": 0.119392,
+    "intensity_free": 0.13177,
+    "correlation_time_s": 3.00163,
+    "gap_unevenness": 0.151536,
+}
+"""Fixed start of the fit: the optimum of a first run from engineering guesses (a thin 1 mm wall layer, 6 mm
+source cloud), with ``wall_layer_spread`` added near zero; a rerun from here reproduces the file."""
 REPETITIONS = 40
 SEED = 20240601
+MS_NEGLIGIBLE_RETAINED = 0.95
+"""'Negligible loss' read as at least 95 % retained (the representative plume, 200 mm/s)."""
 WHAT = {
-    "sigma0_m": "puff width at the orifice",
+    "sigma0_m": "puff width at the orifice (the source cloud)",
     "spread": "growth of the puff width along the plume path",
     "rise_speed_m_s": "buoyant transport speed of the diluted plume",
     "capture_velocity_m_s": "aspiration capture velocity (sets the capture radius of each sensor)",
     "cling_strength": "pull of the plume toward a nearby surface across gravity",
     "cling_length_m": "range of the wall pull",
     "jet_length_coeff": "momentum length = coeff * d * Fr",
+    "wall_layer_m": "width across the wall of the attached layer",
+    "wall_layer_spread": "growth of the wall layer's width along the plume path (entrainment)",
+    "wall_layer_length_m": "plume path over which the source cloud collapses to the wall layer",
     "intensity_attached": "fluctuation log-amplitude in wall-attached gas",
     "intensity_free": "fluctuation log-amplitude in the free plume",
     "correlation_time_s": "fluctuation correlation time",
     "gap_unevenness": "gap outflow share round the circle ~ 1 + e cos(angle from the dominant direction)",
+    "clearance_factor": "the plume centre keeps this many normal widths off a surface",
+    "max_path_m": "plume path followed from the orifice",
 }
 
 
-def _clip(name: str, v: float) -> float:
-    lo, hi = BOUNDS[name]
-    return min(max(v, lo), hi)
-
-
-def params_from_vector(x: np.ndarray, base: FieldParams) -> FieldParams:
-    """Parameters from the optimiser's vector (log for positive ones, linear for the bounded-at-zero)."""
+def params_from_vector(x: np.ndarray, base: FieldParams | None = None) -> FieldParams:
+    """Parameters from the optimiser's vector of logs (clipped to :data:`BOUNDS`)."""
     values = {}
     for name, xi in zip(FITTED, x, strict=True):
-        values[name] = _clip(name, float(math.exp(xi)))
-    return base.with_values(**values)
+        lo, hi = BOUNDS[name]
+        values[name] = min(max(math.exp(float(xi)), lo), hi)
+    return (base or FieldParams()).with_values(**values)
 
 
 def vector_from_params(p: FieldParams) -> np.ndarray:
-    return np.array([math.log(max(getattr(p, n), 1e-6)) for n in FITTED])
+    return np.array([math.log(getattr(p, n)) for n in FITTED])
 
 
 def row_stats(params: FieldParams, key: tuple[str, str, str], v_mm_s: float = 10.0) -> tuple[float, float]:
-    case = build_case(*key)
-    t = case.times_s(v_mm_s * 1e-3)
-    pk = combined_peaks(
-        case.positions_world_m, t, case.leaks, XXS_H2, REPETITIONS, SEED, probe_axes_world=case.probe_axes_world, params=params
-    )
-    return float(pk.mean()), float(pk.std(ddof=1))
+    r = run_case(*key, v_mm_s, repetitions=REPETITIONS, seed=SEED, params=params)
+    return r.mean_peak_ppm, r.sigma_ppm
 
 
 def zenith_max_ppm(params: FieldParams, angle_deg: float, rate: float = 20.0) -> float:
+    """Highest XXS-H2 reading over the zenith (1–30 mm above the pipe, ±60 mm) of a hole at ``angle_deg``."""
     th = math.radians(angle_deg)
     n = np.array([0.0, math.sin(th), math.cos(th)])
     leak = Leak(TUBE_RADIUS_M * n, n, "hole", rate, pipe_body(X), X)
@@ -117,21 +134,16 @@ def zenith_max_ppm(params: FieldParams, angle_deg: float, rate: float = 20.0) ->
 def ms_slit_standoff_m(params: FieldParams) -> float:
     """Highest stand-off over the zenith where the mass spectrometer still reads 50 ppm (sideways slit, 20 mln/min)."""
     leak = Leak(TUBE_RADIUS_M * Y, Y, "slit", 20.0, pipe_body(X), X)
-    f = AnalyticLeakField(leak, ASM_310, params)
+    f = AnalyticLeakField(leak, ASM_310_STATED, params)
     hs = np.linspace(0.0002, 0.03, 150)
     xs = np.linspace(-0.015, 0.015, 31)
-    best = 0.0
-    for h in hs:
-        pts = np.array([[x, 0.0, TUBE_RADIUS_M + h] for x in xs])
-        if f.concentration(pts).max() >= ASM_310.threshold_ppm:
-            best = float(h)
-    return best
+    pts = np.array([[x, 0.0, TUBE_RADIUS_M + h] for h in hs for x in xs])
+    hit = f.concentration(pts).reshape(len(hs), len(xs)).max(axis=1) >= ASM_310_STATED.threshold_ppm
+    return float(hs[np.flatnonzero(hit)[-1]]) if hit.any() else 0.0
 
 
 def fitting_reads_high(params: FieldParams) -> float:
     """Lowest, over directions round the tube transition, of the max XXS reading within 2 cm of the sealing circle."""
-    from simulator.paper_cases import union_body
-
     body = union_body(X)
     worst = math.inf
     for ang in (0.0, 90.0, 180.0):
@@ -148,8 +160,6 @@ def fitting_reads_high(params: FieldParams) -> float:
 
 def representative_retained(params: FieldParams, t90_s: float, v_m_s: float = 0.02) -> float:
     """F_v anchor (paper Sec. rules:model): straight scan 5 mm over an upward 20 mln/min hole on a horizontal pipe."""
-    from rules.velocity import retained_fraction_profile
-
     leak = Leak(TUBE_RADIUS_M * Z, Z, "hole", 20.0, pipe_body(X), X)
     f = AnalyticLeakField(leak, XXS_H2, params)
     s = np.linspace(-0.1, 0.1, 401)
@@ -157,42 +167,64 @@ def representative_retained(params: FieldParams, t90_s: float, v_m_s: float = 0.
     return retained_fraction_profile(c, s - s[0], v_m_s, t90_s)
 
 
-def objective(params: FieldParams, verbose: bool = False) -> float:
-    total = 0.0
-    r8, r1 = representative_retained(params, 8.0), representative_retained(params, 1.0)
-    total += ((r8 - 0.21) / 0.03) ** 2 + ((r1 - 0.70) / 0.05) ** 2
-    if verbose:
-        print(f"  representative plume retains {r1:.2f} (T90 1 s) / {r8:.2f} (T90 8 s) at 20 mm/s", file=sys.stderr)
+def ms_effective_t90_s() -> float:
+    """The T90 at which the representative plume keeps :data:`MS_NEGLIGIBLE_RETAINED` at 200 mm/s.
+
+    Paper Sec. rules:model: "with a measured response time below 1 s for the mass
+    spectrometer, the model predicts negligible loss up to at least 200 mm/s". With
+    T90 = 1 s the same model keeps only ~15 % there, so the statement implies a
+    much faster effective response; 1 s is only an upper bound.
+    """
+    return float(brentq(lambda t: retained_fraction_triangle(t, 0.2, REPRESENTATIVE_BASE_M) - MS_NEGLIGIBLE_RETAINED, 1e-5, 1.0))
+
+
+def residuals(params: FieldParams, verbose: bool = False) -> np.ndarray:
+    """Weighted residuals; each is about 1 where the model is off by the paper's tolerance."""
+    res: list[float] = []
+    log: list[str] = []
     for key, (m_p, s_p) in PAPER_10_MM_S.items():
         m, s = row_stats(params, key)
-        total += ((m - m_p) / s_p) ** 2 + 0.5 * ((s - s_p) / s_p) ** 2
-        if verbose:
-            print(f"  {key}: {m:.0f} ± {s:.0f} (paper {m_p:.0f} ± {s_p:.0f})", file=sys.stderr)
-    for ang in (0.0, 90.0, 180.0):
-        z = zenith_max_ppm(params, ang)
-        total += 4.0 * max(0.0, math.log(150.0 / max(z, 1e-3))) ** 2
-    h = ms_slit_standoff_m(params)
-    # Not weighted: 2.5 mm at 50 ppm contradicts the diffusion bound of DESIGN §4 (see docs/physics.md).
+        # Mean: within half the reported scatter counts as 1; sigma: a factor 1.35 counts as 1.
+        res += [(m - m_p) / (0.5 * s_p), math.log(max(s, 1e-3) / s_p) / 0.3]
+        log.append(f"  {key}: {m:.0f} ± {s:.0f} (paper {m_p:.0f} ± {s_p:.0f})")
+    r8, r1 = representative_retained(params, 8.0), representative_retained(params, 1.0)
+    res += [(r8 - 0.21) / 0.05, (r1 - 0.70) / 0.08]
+    log.append(f"  representative plume retains {r1:.2f} (T90 1 s) / {r8:.2f} (T90 8 s) at 20 mm/s")
+    zen = [zenith_max_ppm(params, a) for a in (0.0, 90.0, 180.0)]
+    res += [3.0 * max(0.0, math.log(150.0 / max(z, 1e-3))) for z in zen]
     fr = fitting_reads_high(params)
-    total += 4.0 * max(0.0, math.log(150.0 / max(fr, 1e-3))) ** 2
+    res.append(3.0 * max(0.0, math.log(150.0 / max(fr, 1e-3))))
+    log.append(f"  zenith max {[round(z) for z in zen]} ppm; fitting min high {fr:.0f} ppm")
+    out = np.array(res)
     if verbose:
-        print(f"  MS slit stand-off {h * 1e3:.2f} mm; fitting min high {fr:.0f} ppm; objective {total:.3f}", file=sys.stderr)
-    return total
+        print("\n".join(log) + f"\n  cost {0.5 * float(out @ out):.3f}", file=sys.stderr)
+    return out
 
 
-def write_calibration(params: FieldParams, score: float) -> None:
+def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) -> None:
+    rows = {}
+    for key, (m_p, s_p) in PAPER_10_MM_S.items():
+        m, s = row_stats(params, key)
+        rows["/".join(key)] = {
+            "model_mean_ppm": round(m, 1),
+            "model_sigma_ppm": round(s, 1),
+            "paper_mean_ppm": m_p,
+            "paper_sigma_ppm": s_p,
+            "within_scatter": abs(m - m_p) <= s_p,
+        }
     entries = {}
     for f in fields(FieldParams):
         v = getattr(params, f.name)
         if f.name in FITTED:
-            src = "fitted: Table res:eval 10 mm/s rows (mean and sigma) + Sec. res:static statements"
+            src = "fitted: Table res:eval 10 mm/s rows (mean and sigma) + Sec. res:static statements + F_v anchor"
         elif f.name == "clearance_factor":
             src = "fixed: numerical (keeps the puff centre off the wall)"
         else:
             src = "fixed: plume followed 16 cm, beyond every detectable region in the static maps"
         entries[f.name] = {"value": v, "what": WHAT.get(f.name, f.name), "source": src}
+    t90_ms = ms_effective_t90_s()
     data = {
-        "format": "sniffpath.calibration/1",
+        "format": "sniffpath.calibration/2",
         "fitted_to": [
             "paper Table res:eval, 10 mm/s rows: mean registered peak and sigma (XXS-H2, 20 mln/min)",
             "paper Sec. res:static: zenith of a horizontal pipe detects every outflow direction",
@@ -200,9 +232,27 @@ def write_calibration(params: FieldParams, score: float) -> None:
             "paper Sec. rules:model: a straight scan over the upward hole retains ~70 % / ~21 % at 20 mm/s (T90 1 s / 8 s)",
         ],
         "not_fitted_to": "the 30 mm/s rows (withheld; predicted)",
+        "optimiser": f"scipy.optimize.least_squares (trf, bounded, log parameters) from calibrate.START; {nfev} evaluations; {status}",
         "repetitions": REPETITIONS,
         "seed": SEED,
-        "objective": score,
+        "cost": cost,
+        "residuals_10_mm_s": rows,
+        "ms_slit_standoff_m": {
+            "value": ms_slit_standoff_m(params),
+            "paper": 0.0025,
+            "weighted": False,
+            "why": "contradicts the still-air diffusion bound of DESIGN §4 (about 3,500 ppm at 1 cm for this leak)",
+        },
+        "sensors": {
+            "ASM-310": {
+                "effective_t90_s": t90_ms,
+                "source": (
+                    "inferred, not measured: paper Sec. rules:model states that with T90 < 1 s the model predicts "
+                    f"negligible loss up to at least 200 mm/s; read as >= {MS_NEGLIGIBLE_RETAINED:.0%} retained by the "
+                    "representative plume (triangle, base 36.6 mm) at 200 mm/s. The paper's 1 s is an upper bound."
+                ),
+            }
+        },
         "parameters": entries,
     }
     CALIBRATION_FILE.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
@@ -210,30 +260,34 @@ def write_calibration(params: FieldParams, score: float) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m simulator.calibrate", description=__doc__.splitlines()[0])
-    ap.add_argument("--iterations", type=int, default=400)
-    ap.add_argument("--dry-run", action="store_true", help="print the current objective only")
+    ap.add_argument("--max-evaluations", type=int, default=60, help="trust-region iterations (each ~14 evaluations)")
+    ap.add_argument("--dry-run", action="store_true", help="print the residuals of the current calibration only")
     args = ap.parse_args(argv)
-    base = load_calibration()
     if args.dry_run:
-        print(objective(base, verbose=True))
+        from simulator.calibration import CALIBRATION
+
+        r = residuals(CALIBRATION, verbose=True)
+        print(0.5 * float(r @ r))
         return 0
-    x0 = vector_from_params(base)
-    best_f = [math.inf]
+    base = FieldParams()
+    x0 = vector_from_params(base.with_values(**START))
+    lo = np.log([BOUNDS[n][0] for n in FITTED])
+    hi = np.log([BOUNDS[n][1] for n in FITTED])
+    best_cost = [math.inf]
     best_x = [x0]
 
-    def f(x: np.ndarray) -> float:
-        val = objective(params_from_vector(x, base))
-        if val < best_f[0]:
-            best_f[0], best_x[0] = val, x.copy()
-            print(f"objective {val:.3f}", file=sys.stderr)
-        return val
+    def fun(x: np.ndarray) -> np.ndarray:
+        r = residuals(params_from_vector(x, base))
+        c = 0.5 * float(r @ r)
+        if c < best_cost[0]:
+            best_cost[0], best_x[0] = c, x.copy()
+            print(f"cost {c:.3f}", file=sys.stderr, flush=True)
+        return r
 
-    minimize(
-        f, x0, method="Nelder-Mead", options={"maxfev": args.iterations, "xatol": 1e-3, "fatol": 1e-3, "initial_simplex": None}
-    )
+    sol = least_squares(fun, x0, bounds=(lo, hi), method="trf", diff_step=0.03, x_scale=1.0, max_nfev=args.max_evaluations)
     params = params_from_vector(best_x[0], base)
-    score = objective(params, verbose=True)
-    write_calibration(params, score)
+    r = residuals(params, verbose=True)
+    write_calibration(params, 0.5 * float(r @ r), int(sol.nfev), sol.message)
     print(json.dumps(asdict(params), indent=2))
     return 0
 

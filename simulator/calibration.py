@@ -35,6 +35,12 @@ class FieldParams:
     """Aspiration: capture radius r = sqrt(Q / (4 pi u)) of a point sink of flow Q."""
     gap_unevenness: float = 0.7
     """Gap outflow share round the circle proportional to 1 + e cos(angle from the dominant direction)."""
+    wall_layer_m: float = 0.0015
+    """Width across the wall of the attached layer the source cloud collapses to."""
+    wall_layer_spread: float = 0.0
+    """Growth of the wall layer's width per metre of plume path (entrainment)."""
+    wall_layer_length_m: float = 0.015
+    """Plume path over which the source cloud collapses to the wall layer."""
     intensity_attached: float = 0.1
     """Log-amplitude of concentration fluctuation in wall-attached gas."""
     intensity_free: float = 0.4

@@ -10,12 +10,20 @@ near it and one leak per outflow direction. What makes it fast:
   read 0), on the poses subdivided to at most 2 mm apart, and interpolated in time;
 - all repetitions of a leak share one field evaluation: the fluctuation is a
   multiplicative process on the tip concentration, and one ``lfilter`` call runs
-  the sensor over every repetition at once.
+  the sensor over every repetition at once;
+- each leak object remembers its world-frame puffs and the tip concentration along
+  the last few paths it was evaluated on (the planner's speed search runs the same
+  poses at many speeds: only the timing changes, so the field is evaluated once);
+- leaks that share their local cylinder (the 8 outflow directions of one sealing
+  circle or pipe run) are evaluated together, in one array operation.
+
+None of this approximates: the numbers are those of the plain evaluation.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import replace
@@ -27,7 +35,7 @@ from rules.margin import sm_kons
 from simulator.bodies import Cylinder
 from simulator.calibration import CALIBRATION, FieldParams
 from simulator.dynamics import register
-from simulator.fields import evaluate_puffs
+from simulator.fields import evaluate_puffs, evaluate_puffs_many
 from simulator.fluctuation import fluctuate
 from simulator.leaks import Leak
 from simulator.passes import check_pose_sequence, default_tail_s
@@ -41,6 +49,29 @@ BODY_CROP_M = 0.2
 """Body cylinders are cropped to this distance of the leak (beyond the plume's reach) so caches hit."""
 _CACHE_SIZE = 4096
 _cache: OrderedDict[tuple[object, ...], Puffs] = OrderedDict()
+_PATHS_PER_LEAK = 8
+
+
+class _LeakMemo:
+    """What one leak object remembers: its world-frame puffs and recent tip series (exact reuse)."""
+
+    __slots__ = ("paths", "puffs")
+
+    def __init__(self, puffs: Puffs) -> None:
+        self.puffs = puffs
+        self.paths: OrderedDict[tuple[object, ...], tuple[FloatArray, FloatArray]] = OrderedDict()
+
+
+_memo: weakref.WeakKeyDictionary[Leak, dict[tuple[object, ...], _LeakMemo]] = weakref.WeakKeyDictionary()
+
+
+def _memo_for(leak: Leak, sensor: SensorProfile, params: FieldParams) -> _LeakMemo:
+    per = _memo.setdefault(leak, {})
+    key = (sensor.aspirated_flow_sccm, params)
+    m = per.get(key)
+    if m is None:
+        m = per[key] = _LeakMemo(_puffs_uncached(leak, sensor, params))
+    return m
 
 
 def _frame(leak: Leak) -> FloatArray:
@@ -67,6 +98,10 @@ def _crop(cyl: Cylinder, centre: FloatArray) -> Cylinder | None:
 
 def puffs_for(leak: Leak, sensor: SensorProfile, params: FieldParams = CALIBRATION) -> Puffs:
     """The leak's puffs in the world frame, from the cache of local configurations."""
+    return _memo_for(leak, sensor, params).puffs
+
+
+def _puffs_uncached(leak: Leak, sensor: SensorProfile, params: FieldParams) -> Puffs:
     R = _frame(leak)
     o = leak.position_world_m
 
@@ -118,11 +153,15 @@ def reach_m(leak: Leak, sensor: SensorProfile, params: FieldParams = CALIBRATION
     return puffs_for(leak, sensor, params).reach_m
 
 
-def _subdivide(pos: FloatArray, t: FloatArray, spacing_m: float) -> tuple[FloatArray, FloatArray]:
-    seg = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+def _subdivide(
+    pos: FloatArray, t: FloatArray, spacing_m: float, seg_from: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Rows ``pos`` ``(N, k)`` and times subdivided so that consecutive positions (``seg_from``, default ``pos``) are at most ``spacing_m`` apart."""
+    seg = np.linalg.norm(np.diff(pos if seg_from is None else seg_from, axis=0), axis=1)
     k = np.maximum(np.ceil(seg / spacing_m).astype(int), 1)
     idx = np.repeat(np.arange(len(seg)), k)
-    frac = np.concatenate([np.arange(n) / n for n in k])
+    first = np.r_[0, np.cumsum(k)[:-1]]
+    frac = (np.arange(int(k.sum())) - np.repeat(first, k)) / np.repeat(k, k)
     p = pos[idx] + frac[:, None] * (pos[idx + 1] - pos[idx])
     tt = t[idx] + frac * (t[idx + 1] - t[idx])
     return np.vstack([p, pos[-1:]]), np.r_[tt, t[-1]]
@@ -153,7 +192,7 @@ def _tip_series(
         if ax.shape != pos.shape:
             raise ValueError(f"Expected probe_axes_world with shape {pos.shape}, got {ax.shape}")
         if len(pos) > 1:
-            axes_eval = np.stack([np.interp(t_eval, t + np.arange(len(t)) * 1e-12, ax[:, k]) for k in range(3)], axis=1)
+            axes_eval, _ = _subdivide(ax, t, EVAL_SPACING_M, seg_from=pos)
         else:
             axes_eval = ax
         axes_eval = axes_eval / np.maximum(np.linalg.norm(axes_eval, axis=1), 1e-12)[:, None]
@@ -161,18 +200,64 @@ def _tip_series(
     t_grid = t[0] + np.arange(n_t) * dt
     c_all = np.zeros((len(leaks), n_t))
     i_all = np.zeros((len(leaks), n_t))
-    for j, leak in enumerate(leaks):
-        puffs = puffs_for(leak, sensor, params)
-        near = np.linalg.norm(p_eval - leak.position_world_m, axis=1) <= puffs.reach_m
-        if not near.any():
+    series = _path_series(p_eval, axes_eval, leaks, sensor, params)
+    for j, (c, inten) in enumerate(series):
+        if c is None or inten is None:
             continue
-        c = np.zeros(len(p_eval))
-        inten = np.zeros(len(p_eval))
-        sub_axes = None if axes_eval is None else axes_eval[near]
-        c[near], inten[near] = evaluate_puffs(puffs, p_eval[near], sub_axes)
         c_all[j] = np.interp(t_grid, t_strict, c, right=c[-1])
         i_all[j] = np.interp(t_grid, t_strict, inten, right=inten[-1])
     return dt, c_all, i_all
+
+
+def _path_series(
+    p_eval: FloatArray, axes_eval: FloatArray | None, leaks: Sequence[Leak], sensor: SensorProfile, params: FieldParams
+) -> list[tuple[FloatArray, FloatArray] | tuple[None, None]]:
+    """Tip concentration and intensity ``(M,)`` of each leak along the evaluation points ``(M, 3)``.
+
+    ``(None, None)`` for a leak whose field never reaches the path. Remembered per
+    leak and path; leaks that share their local cylinder are evaluated in one call.
+    """
+    path_key: tuple[object, ...] = (
+        p_eval.shape,
+        hash(p_eval.tobytes()),
+        None if axes_eval is None else hash(axes_eval.tobytes()),
+    )
+    out: list[tuple[FloatArray, FloatArray] | tuple[None, None]] = [(None, None)] * len(leaks)
+    todo: dict[tuple[object, ...], list[tuple[int, _LeakMemo, np.ndarray]]] = {}
+    for j, leak in enumerate(leaks):
+        memo = _memo_for(leak, sensor, params)
+        hit = memo.paths.get(path_key)
+        if hit is not None:
+            memo.paths.move_to_end(path_key)
+            out[j] = hit
+            continue
+        puffs = memo.puffs
+        near = np.linalg.norm(p_eval - leak.position_world_m, axis=1) <= puffs.reach_m
+        if not near.any():
+            continue
+        group = (
+            tuple(np.round(puffs.local_point_m, 9)), tuple(np.round(puffs.local_axis, 9)), puffs.local_radius_m,
+            puffs.capture_radius_m, puffs.body_starts_m.tobytes(), puffs.body_ends_m.tobytes(), puffs.body_radii_m.tobytes(),
+        )  # fmt: skip
+        todo.setdefault(group, []).append((j, memo, near))
+    for members in todo.values():
+        near_any = np.logical_or.reduce([m[2] for m in members])
+        pts = p_eval[near_any]
+        sub_axes = None if axes_eval is None else axes_eval[near_any]
+        if len(members) == 1:
+            results = [evaluate_puffs(members[0][1].puffs, pts, sub_axes)]
+        else:
+            results = evaluate_puffs_many([m[1].puffs for m in members], pts, sub_axes)
+        for (j, memo, near), (c_near, i_near) in zip(members, results, strict=True):
+            c = np.zeros(len(p_eval))
+            inten = np.zeros(len(p_eval))
+            c[near_any], inten[near_any] = c_near, i_near
+            c[~near], inten[~near] = 0.0, 0.0  # out of this leak's reach: 0, as evaluated alone
+            out[j] = (c, inten)
+            memo.paths[path_key] = (c, inten)
+            if len(memo.paths) > _PATHS_PER_LEAK:
+                memo.paths.popitem(last=False)
+    return out
 
 
 def ensemble_peaks(

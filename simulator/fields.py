@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -22,7 +23,14 @@ from simulator.plume import Puffs, build_puffs
 from simulator.sensor import SensorProfile
 from sniffpath.conventions import FloatArray
 
-__all__ = ["AnalyticLeakField", "ConcentrationField", "MeasuredGridField", "SuperposedField", "evaluate_puffs"]
+__all__ = [
+    "AnalyticLeakField",
+    "ConcentrationField",
+    "MeasuredGridField",
+    "SuperposedField",
+    "evaluate_puffs",
+    "evaluate_puffs_many",
+]
 
 _CHUNK = 4096
 
@@ -74,10 +82,50 @@ def evaluate_puffs(
     Distances are measured round the local cylinder (gas does not pass through the
     pipe); the sample is capped softly at the fully captured leak.
     """
-    pts = _as_points(points_world_m)
+    conc, inten = _evaluate_segments(
+        puffs, _as_points(points_world_m), probe_axes_world, np.zeros(1, dtype=np.intp), [puffs.cap_ppm]
+    )
+    return conc[0], inten[0]
+
+
+def evaluate_puffs_many(
+    many: Sequence[Puffs], points_world_m: FloatArray, probe_axes_world: FloatArray | None = None
+) -> list[tuple[FloatArray, FloatArray]]:
+    """:func:`evaluate_puffs` for several leaks that share local cylinder, body and sensor, in one pass.
+
+    Each leak's result is exactly what :func:`evaluate_puffs` gives it alone; the
+    puffs are stacked so the distance work is one array operation.
+    """
+    first = many[0]
+    sizes = np.array([len(p.amplitude_ppm) for p in many])
+    starts = np.r_[0, np.cumsum(sizes)[:-1]].astype(np.intp)
+
+    def cat(name: str) -> FloatArray:
+        return np.concatenate([getattr(p, name) for p in many])
+
+    has_layer = all(p.sigma_normal_m is not None and p.attached is not None for p in many)
+    merged = replace(
+        first,
+        centres_world_m=cat("centres_world_m"),
+        sigma_m=cat("sigma_m"),
+        amplitude_ppm=cat("amplitude_ppm"),
+        intensity=cat("intensity"),
+        sigma_normal_m=cat("sigma_normal_m") if has_layer else None,
+        attached=cat("attached") if has_layer else None,
+    )
+    conc, inten = _evaluate_segments(merged, _as_points(points_world_m), probe_axes_world, starts, [p.cap_ppm for p in many])
+    return [(conc[k], inten[k]) for k in range(len(many))]
+
+
+def _evaluate_segments(
+    puffs: Puffs, pts: FloatArray, probe_axes_world: FloatArray | None, starts: np.ndarray, caps: Sequence[float]
+) -> tuple[FloatArray, FloatArray]:
+    """Concentration and intensity ``(S, N)`` of the puff segments beginning at ``starts`` ``(S,)``, each capped by its leak."""
     n = len(pts)
-    conc = np.zeros(n)
-    inten = np.zeros(n)
+    n_seg = len(starts)
+    conc = np.zeros((n_seg, n))
+    inten = np.zeros((n_seg, n))
+    cap = np.asarray(caps, dtype=np.float64)[:, None]
     a = puffs.local_axis
     R = puffs.local_radius_m
     for lo in range(0, n, _CHUNK):
@@ -96,20 +144,46 @@ def evaluate_puffs(
         radial = rel - (rel @ a)[:, None] * a
         rho = np.maximum(np.linalg.norm(radial, axis=1), 1e-12)
         if R > 0:
-            d2 = _geodesic_d2(ps, radial, rho, puffs, R)
+            expo = 0.5 * np.maximum(_geodesic_d2(ps, radial, rho, puffs, R), 0.0) / puffs.sigma_m[None] ** 2
+            if puffs.attached is not None and puffs.sigma_normal_m is not None and puffs.attached.any():
+                k = np.flatnonzero(puffs.attached)
+                expo[:, k] = _wall_layer_exponent(ps, radial, rho, puffs, k)
         else:
             d2 = (
                 np.einsum("nj,nj->n", ps, ps)[:, None]
                 - 2.0 * ps @ puffs.centres_world_m.T
                 + np.einsum("pj,pj->p", puffs.centres_world_m, puffs.centres_world_m)[None]
             )
-        g = puffs.amplitude_ppm[None] * np.exp(-0.5 * np.maximum(d2, 0.0) / puffs.sigma_m[None] ** 2)
-        c = g.sum(axis=1)
-        ci = (g * puffs.intensity[None]).sum(axis=1)
-        c = np.where(sd < 0, 0.0, c)
-        inten[lo : lo + _CHUNK] = np.where(c > 0, ci / np.maximum(c, 1e-300), 0.0)
-        conc[lo : lo + _CHUNK] = c / (1.0 + c / puffs.cap_ppm)
+            expo = 0.5 * np.maximum(d2, 0.0) / puffs.sigma_m[None] ** 2
+        g = puffs.amplitude_ppm[None] * np.exp(-expo)
+        c = np.add.reduceat(g, starts, axis=1).T  # (S, n)
+        ci = np.add.reduceat(g * puffs.intensity[None], starts, axis=1).T
+        c = np.where(sd[None] < 0, 0.0, c)
+        inten[:, lo : lo + _CHUNK] = np.where(c > 0, ci / np.maximum(c, 1e-300), 0.0)
+        conc[:, lo : lo + _CHUNK] = c / (1.0 + c / cap)
     return conc, inten
+
+
+def _wall_layer_exponent(ps: FloatArray, radial: FloatArray, rho: FloatArray, puffs: Puffs, k: np.ndarray) -> FloatArray:
+    """Gaussian exponent ``(N, K)`` of the wall-attached puffs ``k`` in the local cylinder's coordinates.
+
+    Along the wall (round the pipe at the mean radius, and along its axis) the puff
+    has width ``sigma_m``; across it ``sigma_normal_m`` (the thin wall layer). The
+    arc is taken the short way round, so the gas never passes through the pipe.
+    """
+    assert puffs.sigma_normal_m is not None
+    a = puffs.local_axis
+    relk = puffs.centres_world_m[k] - puffs.local_point_m
+    zk = relk @ a
+    radk = relk - zk[:, None] * a
+    rhok = np.maximum(np.linalg.norm(radk, axis=1), 1e-12)
+    zp = (ps - puffs.local_point_m) @ a
+    cos_dphi = np.clip((radial / rho[:, None]) @ (radk / rhok[:, None]).T, -1.0, 1.0)
+    arc = 0.5 * (rho[:, None] + rhok[None]) * np.arccos(cos_dphi)
+    dt2 = arc**2 + (zp[:, None] - zk[None]) ** 2
+    dn = rho[:, None] - rhok[None]
+    sig_t, sig_n = puffs.sigma_m[k], puffs.sigma_normal_m[k]
+    return np.asarray(0.5 * dt2 / sig_t[None] ** 2 + 0.5 * dn**2 / sig_n[None] ** 2, dtype=np.float64)
 
 
 def _geodesic_d2(ps: FloatArray, radial: FloatArray, rho: FloatArray, puffs: Puffs, R: float) -> FloatArray:

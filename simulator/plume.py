@@ -69,6 +69,10 @@ class Puffs:
     body_starts_m: FloatArray
     body_ends_m: FloatArray
     body_radii_m: FloatArray
+    sigma_normal_m: FloatArray | None = None
+    """(P,) width across the wall of wall-attached puffs (incl. aspiration); None: isotropic."""
+    attached: np.ndarray | None = None
+    """(P,) bool: the puff lies in the wall layer (anisotropic, measured in the local cylinder's coordinates)."""
 
     @property
     def reach_m(self) -> float:
@@ -200,11 +204,20 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     sd, normal = _nearest_surface(x, body_s, body_e, body_r)
     x = x + np.maximum(params.clearance_factor * sig_start - sd, 0.0)[:, None] * normal
 
-    centres, sigmas, volumes, attached = [], [], [], []
+    def normal_width(s: FloatArray) -> FloatArray:
+        # Wall layer: the source cloud collapses over wall_layer_length_m to a layer of
+        # constant thickness (a buoyant wall plume thins as it accelerates), while it
+        # keeps spreading along the wall (sigma_t), round the pipe and up it.
+        sig_t = sig_start + params.spread * s
+        lay = np.minimum(params.wall_layer_m + params.wall_layer_spread * s, sig_t)  # the layer entrains and thickens
+        return np.asarray(lay + (sig_t - lay) * np.exp(-s / params.wall_layer_length_m), dtype=np.float64)
+
+    centres, sigmas, sigmas_n, volumes, attached = [], [], [], [], []
     s = np.zeros(nb)
     d_prev = d0.copy()
     while True:
         sigma = sig_start + params.spread * s
+        sigma_n = normal_width(s)
         if np.all(s >= params.max_path_m):
             break
         ds_puff = PUFF_SPACING_SIGMAS * sigma
@@ -213,8 +226,9 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
         sd, normal = _nearest_surface(x, body_s, body_e, body_r)
         centres.append(x.copy())
         sigmas.append(sigma.copy())
+        sigmas_n.append(sigma_n.copy())
         volumes.append(q_h2_m3_s * shares * ds_puff / speed)
-        attached.append(sd < (params.clearance_factor + 1.0) * sigma)
+        attached.append(sd < (params.clearance_factor + 1.0) * sigma_n + 1e-4)
         # Advance one puff spacing in substeps, bending, clinging and sliding round the body.
         ds = ds_puff / SUBSTEPS_PER_PUFF
         for _ in range(SUBSTEPS_PER_PUFF):
@@ -223,10 +237,11 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
             toward = -normal - np.einsum("bj,j->b", -normal, up)[:, None] * up  # across gravity only
             pull = params.cling_strength * (1 - m) * np.exp(-np.maximum(sd, 0.0) / params.cling_length_m)
             d = m[:, None] * d0 + (1 - m)[:, None] * up + pull[:, None] * toward
-            clear = params.clearance_factor * (sig_start + params.spread * s)
-            near = sd < clear + ds
-            inward = np.minimum(np.einsum("bj,bj->b", d, normal), 0.0)
-            d = np.where(near[:, None], d - inward[:, None] * normal, d)
+            clear = params.clearance_factor * normal_width(s)
+            # Approach a surface no closer than the clearance; slide along it from there.
+            inward = np.maximum(-np.einsum("bj,bj->b", d, normal) * ds, 0.0)
+            excess = np.maximum(inward - np.maximum(sd - clear, 0.0), 0.0) / ds
+            d = d + excess[:, None] * normal
             dn = np.linalg.norm(d, axis=1)
             stuck = dn < 0.3 * np.maximum(np.linalg.norm(d_prev, axis=1), 1e-9)
             d = np.where(stuck[:, None], d + 0.6 * bias, d)
@@ -238,15 +253,20 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
             s = s + ds
     c = np.concatenate(centres)
     sig = np.concatenate(sigmas)
+    sig_n = np.concatenate(sigmas_n)
     vol = np.concatenate(volumes)
     att = np.concatenate(attached)
 
     r_a = capture_radius_m(sensor, params)
     sig_eff = np.sqrt(sig**2 + r_a**2)
-    amp_ppm = 1e6 * vol / ((2 * math.pi) ** 1.5 * sig_eff**3)
+    sig_n_eff = np.where(att, np.sqrt(sig_n**2 + r_a**2), sig_eff)
+    amp_ppm = 1e6 * vol / ((2 * math.pi) ** 1.5 * sig_eff**2 * sig_n_eff)
     inten = np.where(att, params.intensity_attached, params.intensity_free)
     q_sample = float(m3_s_from_mln_min(sensor.aspirated_flow_sccm))
     cap = 1e6 * q_h2_m3_s / q_sample if q_sample > 0 else math.inf
     ref = leak.position_world_m + (leak.radius_m or 0.0) * leak.radial_outflow_world
     lp, la, lr = _local_cylinder(leak, ref)
-    return Puffs(c, sig_eff, amp_ppm, inten, cap, lp, la, lr, r_a, leak.position_world_m.copy(), body_s, body_e, body_r)
+    return Puffs(
+        c, sig_eff, amp_ppm, inten, cap, lp, la, lr, r_a, leak.position_world_m.copy(), body_s, body_e, body_r,
+        sig_n_eff, att & (lr > 0),
+    )  # fmt: skip

@@ -6,8 +6,11 @@ first-order lag with ``tau = T90 / ln 10`` (paper Eq. rules:ode writes 2.3).
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+from simulator.calibration import CALIBRATION_FILE
 
 
 @dataclass(frozen=True)
@@ -52,7 +55,7 @@ XXS_H2 = SensorProfile(
 )
 """Dräger X-am 8000 with the XXS-H2 electrochemical cell (measured T90 and D)."""
 
-ASM_310 = SensorProfile(
+ASM_310_STATED = SensorProfile(
     name="ASM-310",
     t90_s=1.0,
     delay_s=1.1,
@@ -60,7 +63,26 @@ ASM_310 = SensorProfile(
     threshold_ppm=50.0,
     output_unit="mbar l/s",
 )
-"""Pfeiffer ASM 310 mass spectrometer in sniffing mode; the paper gives T90 < 1 s, 1 s is the bound."""
+"""Pfeiffer ASM 310 as the paper's Table sensor_specs states it: T90 < 1 s, taken at the 1 s bound."""
+
+
+def _effective_t90_s(name: str, default: float) -> float:
+    """An instrument's effective T90 from ``calibration.json`` (``sensors.NAME.effective_t90_s``), else ``default``."""
+    p = CALIBRATION_FILE
+    if not p.exists():
+        return default
+    entry = json.loads(p.read_text(encoding="utf-8")).get("sensors", {}).get(name, {})
+    return float(entry.get("effective_t90_s", default))
+
+
+ASM_310 = replace(ASM_310_STATED, t90_s=_effective_t90_s("ASM-310", ASM_310_STATED.t90_s))
+"""Pfeiffer ASM 310 mass spectrometer in sniffing mode, with its *effective* T90.
+
+The paper measures only T90 < 1 s, but states (Sec. rules:model) that the model
+predicts negligible loss up to at least 200 mm/s; ``calibration.json`` records the
+T90 inferred from that statement (``sensors.ASM-310``) and how. 1 s is only the
+upper bound (:data:`ASM_310_STATED`).
+"""
 
 PAPER_SENSORS: tuple[SensorProfile, ...] = (XXS_H2, ASM_310)
 

@@ -47,8 +47,8 @@ def test_gas_does_not_pass_through_the_pipe() -> None:
     z = np.linspace(0.0, 0.08, 41)
     near = f.concentration(np.c_[np.full_like(z, R + 0.003), np.zeros_like(z), z])
     far = f.concentration(np.c_[np.full_like(z, -R - 0.003), np.zeros_like(z), z])
-    assert near.max() > 1.5 * far.max()
-    assert far.max() > 0.0
+    assert near.max() > far.max()
+    assert far.max() > XXS_H2.threshold_ppm  # "large measurable areas even on the far side"
 
 
 def test_buoyant_rise_above_a_horizontal_pipe() -> None:

@@ -14,12 +14,10 @@ from simulator.leaks import Leak
 from simulator.paper_cases import PAPER_10_MM_S, TUBE_RADIUS_M, X, Z, pipe_body, run_case
 from simulator.sensor import ASM_310
 
-# Known gap: the calibration (Nelder-Mead, 160 evaluations) has not converged to within the paper's
-# scatter for these rows; strict xfail so the test turns red once the model reaches them.
+# Known gap: the bounded least-squares fit (simulator/calibrate.py) leaves these rows outside the paper's
+# scatter (see docs/physics.md 'Known gaps'); strict xfail so the test turns red once the model reaches them.
 NOT_YET_WITHIN_SCATTER = {
-    ("vertical_pipe", "straight", "axial"),
     ("vertical_pipe", "plunging", "axial"),
-    ("horizontal_pipe", "straight", "horizontal"),
     ("horizontal_pipe", "straight", "vertical"),
     ("horizontal_fitting", "plunging", "vertical"),
 }
@@ -35,16 +33,38 @@ def test_10_mm_s_rows_within_the_reported_scatter(key: tuple[str, str, str]) -> 
     assert abs(r.mean_peak_ppm - mean_p) <= sigma_p, (key, r.mean_peak_ppm, mean_p, sigma_p)
 
 
-@MODEL_GAP
+@pytest.mark.xfail(
+    strict=True,
+    reason="model gap: the far-side footprint at 5 mm stand-off is too wide along the pipe (30/10 mm/s ratio "
+    "~0.62, a failure needs < ~0.49); see docs/physics.md 'Known gaps'",
+)
 def test_vertical_pipe_straight_loses_margin_and_fails_at_30() -> None:
     slow = run_case("vertical_pipe", "straight", "axial", 10.0)
     fast = run_case("vertical_pipe", "straight", "axial", 30.0)
     assert slow.sm_kons > 1.0
-    assert fast.sm_kons < slow.sm_kons  # holds today
-    assert fast.sm_kons < 1.0  # does not yet: the model predicts about 1.9
+    assert fast.sm_kons < slow.sm_kons  # holds
+    assert fast.sm_kons < 1.0  # does not: the model predicts about 1.4
 
 
-@MODEL_GAP
+def test_vertical_pipe_straight_loses_margin_with_speed() -> None:
+    """The part of the finding the model meets: the margin falls markedly from 10 to 30 mm/s."""
+    slow = run_case("vertical_pipe", "straight", "axial", 10.0)
+    fast = run_case("vertical_pipe", "straight", "axial", 30.0)
+    assert slow.detection_rate == 1.0  # paper: at 10 mm/s every repetition exceeded 100 ppm
+    assert fast.sm_kons < 0.8 * slow.sm_kons
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="model gap: the sideways (90°) hole reads below 100 ppm on the zenith at 30 mm/s; "
+    "see docs/physics.md 'Known gaps'",
+)
+def test_horizontal_pipe_vertical_probe_detects_every_direction_at_30() -> None:
+    """Paper Sec. res:dynamic:orientation: the vertical probe detected every combination above 100 ppm."""
+    r = run_case("horizontal_pipe", "straight", "vertical", 30.0, repetitions=30)
+    assert r.detection_rate == 1.0
+
+
 def test_plunging_path_stays_far_above_threshold_with_weak_speed_dependence() -> None:
     slow = run_case("vertical_pipe", "plunging", "axial", 10.0)
     fast = run_case("vertical_pipe", "plunging", "axial", 30.0)
@@ -55,7 +75,6 @@ def test_plunging_path_stays_far_above_threshold_with_weak_speed_dependence() ->
     assert fast.mean_peak_ppm / slow.mean_peak_ppm > straight_fast.mean_peak_ppm / straight_slow.mean_peak_ppm
 
 
-@MODEL_GAP
 def test_mass_spectrometer_shows_no_systematic_decline_10_to_200_mm_s() -> None:
     leak = Leak(TUBE_RADIUS_M * Z, Z, "hole", 20.0, pipe_body(X, 0.6), X)
     x = np.linspace(-0.3, 0.3, 301)
@@ -64,7 +83,7 @@ def test_mass_spectrometer_shows_no_systematic_decline_10_to_200_mm_s() -> None:
     for v in (0.01, 0.05, 0.1, 0.2):
         pk = combined_peaks(pos, (x - x[0]) / v, [leak], ASM_310, 10, seed=5, dt_s=0.005)
         means.append(pk.mean())
-        assert pk.min() > 5 * ASM_310.threshold_ppm  # far above (the paper: two orders; the model: about one)
+        assert pk.min() > 5 * ASM_310.threshold_ppm  # far above the 50 ppm threshold
     assert min(means) > 0.75 * max(means)
 
 
