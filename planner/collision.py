@@ -33,9 +33,26 @@ class ProbeBody:
     clearance_m: float = 0.0005
     """Extra gap the rod must keep from every solid."""
 
+    fine_length_m: float = 0.03
+    """Near the tip the rod is sampled densely (the probe works close to the surface there)."""
+
     def sample_offsets_m(self) -> FloatArray:
-        """Distances ``(S,)`` from the tip of the rod's sphere centres along the handle direction."""
-        return np.arange(self.radius_m, self.length_m + 1e-12, self.radius_m)
+        """Distances ``(S,)`` from the tip of the rod's sphere centres along the handle direction.
+
+        Spheres one radius apart near the tip; beyond ``fine_length_m`` two radii
+        apart, with :meth:`sample_radii_m` grown so the spheres still cover the rod.
+        """
+        fine = np.arange(self.radius_m, min(self.fine_length_m, self.length_m) + 1e-12, self.radius_m)
+        start = fine[-1] + 2 * self.radius_m if len(fine) else self.radius_m
+        coarse = np.arange(start, self.length_m + 1e-12, 2 * self.radius_m)
+        return np.r_[fine, coarse]
+
+    def sample_radii_m(self) -> FloatArray:
+        """Radius ``(S,)`` each sample sphere must keep clear: the rod's, or more where the spheres are sparse."""
+        offsets = self.sample_offsets_m()
+        step = np.diff(np.r_[0.0, offsets])
+        # A sphere chain of step h covers a cylinder of radius r with spheres of radius sqrt(r^2 + (h/2)^2).
+        return np.sqrt(self.radius_m**2 + np.where(offsets > self.fine_length_m + 1e-12, (step / 2) ** 2, 0.0))
 
 
 def rod_samples(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
@@ -49,9 +66,9 @@ def rod_samples(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -
 class ObstacleIndex:
     """All component bodies of a layout (``component id -> cylinders``) and mounting planes, for clearance queries."""
 
-    CHUNK_M = 0.01
-    VOXEL_M = 0.01
-    PAD_M = 0.01
+    CHUNK_M = 0.02
+    VOXEL_M = 0.008
+    PAD_M = 0.006
     """Distances are exact up to this far from a solid; beyond it a query reports its cap."""
 
     def __init__(self, bodies: Mapping[str, Iterable[Cylinder]], planes: Iterable[MountingPlane] = ()) -> None:
@@ -100,10 +117,14 @@ class ObstacleIndex:
         iy = i_lo[chunk, 1] + (local // sz) % sy
         iz = i_lo[chunk, 2] + local % sz
         keys = (ix * self.dims[1] + iy) * self.dims[2] + iz
-        pairs = np.unique(np.stack([keys, parent[chunk]], axis=1), axis=0)
-        self.keys, first = np.unique(pairs[:, 0], return_index=True)
+        n_cyl = len(self.radii)
+        pairs = np.sort(keys * n_cyl + parent[chunk])  # one 1-D sort instead of a 2-D unique
+        pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
+        voxel, cyl = pairs // n_cyl, pairs % n_cyl
+        first = np.flatnonzero(np.r_[True, voxel[1:] != voxel[:-1]])
+        self.keys = voxel[first]
         self.offsets = np.r_[first, len(pairs)].astype(np.int64)
-        self.cyl_ids = pairs[:, 1]
+        self.cyl_ids = cyl
 
     def _voxel_key(self, pts: FloatArray) -> np.ndarray:
         idx = np.floor((pts - self.origin) / self.VOXEL_M).astype(np.int64)
@@ -137,9 +158,11 @@ class ObstacleIndex:
             np.repeat(begin, count) + (np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count))
         ]
         d = signed_distance_rowwise(pts[pair_row], self.starts[pair_cyl], self.ends[pair_cyl], self.radii[pair_cyl])
-        best = np.full(len(pts), np.inf)
-        np.minimum.at(best, pair_row, d)
-        return np.minimum(out, best)
+        # pair_row is sorted (np.repeat over ascending rows), so a segmented min is a reduceat.
+        first_of_row = np.r_[0, np.cumsum(count)[:-1]]
+        best = np.minimum.reduceat(d, first_of_row) if len(d) else np.zeros(0)
+        out[rows] = np.minimum(out[rows], best)
+        return out
 
     def rod_clearance_m(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
         """Smallest gap ``(P,)`` between the probe rod and any solid or plane, for P poses.
@@ -149,7 +172,7 @@ class ObstacleIndex:
         """
         samples = rod_samples(tips_m, handle_dirs, probe)
         p, s = samples.shape[:2]
-        gap = self.clearance_m(samples.reshape(-1, 3)).reshape(p, s) - probe.radius_m
+        gap = self.clearance_m(samples.reshape(-1, 3)).reshape(p, s) - probe.sample_radii_m()[None, :]
         return gap.min(axis=1) if s else np.full(p, np.inf)
 
     def rod_collides(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> np.ndarray:

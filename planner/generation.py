@@ -19,16 +19,17 @@ collides with any component (its own nuts included).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 import numpy as np
 
-from planner.collision import ObstacleIndex, ProbeBody
+from planner.collision import ObstacleIndex, ProbeBody, rod_samples
 from planner.errors import InputError, Problem
-from planner.geometry import PipeRun, WorldFeature, WorldLayout
+from planner.geometry import PipeRun, WorldFeature, WorldLayout, classify_direction
 from planner.model import ComponentSpec, FittingSpec, PipeSpec
 from rules.path_shapes import plunging_line, plunging_loop, straight_line
 from rules.table import TOPOLOGY_RULES
-from simulator.bodies import Cylinder
+from simulator.bodies import Cylinder, signed_distance_rowwise, stack_cylinders
 from sniffpath.conventions import UP_WORLD, FloatArray, any_perpendicular
 
 
@@ -166,17 +167,18 @@ def _open_side(
             return side / np.linalg.norm(side)
     u = any_perpendicular(tangent)
     w = np.cross(tangent, u)
-    best, best_gap = u, -np.inf
-    mid = points_m[len(points_m) // 2]
-    for ang in np.radians(np.arange(0, 360, 45)):
-        side = np.cos(ang) * u + np.sin(ang) * w
-        tip = mid + side * (radius_m + options.standoff_m)
-        gap = float(obstacles.rod_clearance_m(tip[None], side[None], options.probe)[0])
-        # Prefer sides that are not below the pipe: a handle from below is awkward and often blocked.
-        gap -= 0.002 * max(0.0, -float(np.dot(side, UP_WORLD)))
-        if gap > best_gap + 1e-9:
-            best, best_gap = side, gap
-    return best
+    ang = np.radians(np.arange(0, 360, 45))
+    sides = np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * w
+    # Three places along the run, eight sides each, in one query.
+    k = len(points_m) - 1
+    probes = points_m[[k // 4, k // 2, (3 * k) // 4]] if k >= 2 else points_m[:1]
+    tips = (probes[:, None, :] + sides[None, :, :] * (radius_m + options.standoff_m)).reshape(-1, 3)
+    gaps = obstacles.rod_clearance_m(tips, np.tile(sides, (len(probes), 1)), options.probe).reshape(len(probes), len(sides))
+    clear = (gaps >= options.probe.clearance_m).sum(axis=0)
+    # Prefer sides that are not below the pipe: a handle from below is awkward and often blocked.
+    below = np.maximum(0.0, -(sides @ UP_WORLD))
+    score = clear * 10.0 - below + 1e-3 * gaps.min(axis=0)
+    return np.asarray(sides[int(np.argmax(score))], dtype=np.float64)
 
 
 def pipe_segments(
@@ -240,116 +242,157 @@ def _envelope_radius(body: tuple[Cylinder, ...], centre: FloatArray, axis: Float
     return r
 
 
-def straight_pass_over_fitting(
-    fitting: FittingSpec, features: list[WorldFeature], body: tuple[Cylinder, ...], options: GenerationOptions
+def straight_pass_over_leg(
+    fitting: FittingSpec, features: list[WorldFeature], body: tuple[Cylinder, ...], topology: str, options: GenerationOptions
 ) -> PathSegment:
-    """A straight pass above the fitting's main axis, following the top of its body profile.
+    """A straight pass above one line of sealing circles, following the top of the body profile.
 
-    It runs from 10 mm before the first sealing circle to 10 mm after the last (about
-    20 mm per sealing point), the probe vertical. Poses sit over every circle.
+    It runs from 10 mm before the first circle to 10 mm after the last (about 20 mm
+    per sealing point), the probe vertical, with a pose over every circle.
     """
-    axis = fitting.axis_world
-    centre = fitting.position_world_m
+    axis = features[0].axis_world / np.linalg.norm(features[0].axis_world)
+    origin = features[0].centre_world_m
     up = UP_WORLD - np.dot(UP_WORLD, axis) * axis
+    if np.linalg.norm(up) < 1e-6:  # a forced straight pass on a vertical line: along its open side
+        up = np.array([1.0, 0.0, 0.0]) - axis[0] * axis
     up /= np.linalg.norm(up)
-    s_feat = sorted(float(np.dot(f.centre_world_m - centre, axis)) for f in features) or [0.0]
+    s_feat = sorted(float(np.dot(f.centre_world_m - origin, axis)) for f in features)
     half = 0.5 * 0.02
     s_all = np.union1d(np.arange(s_feat[0] - half, s_feat[-1] + half + 1e-9, options.curved_spacing_m), np.array(s_feat))
     rod = options.probe.radius_m
-    heights = np.array([_envelope_radius(body, centre, axis, s - rod, s + rod) for s in s_all])
-    pos = centre + s_all[:, None] * axis + (heights + options.standoff_m)[:, None] * up
+    radius = max(f.radius_m for f in features)
+    heights = np.array([max(_envelope_radius(body, origin, axis, x - rod, x + rod), radius) for x in s_all])
+    pos = origin + s_all[:, None] * axis + (heights + options.standoff_m)[:, None] * up
     feats: list[str | None] = []
-    for s in s_all:
-        near = [f for f in features if abs(float(np.dot(f.centre_world_m - centre, axis)) - s) <= half]
+    for x in s_all:
+        near = [f for f in features if abs(float(np.dot(f.centre_world_m - origin, axis)) - x) <= half]
         feats.append(near[0].feature_id if near else None)
     pointing = np.broadcast_to(-up, pos.shape).copy()
-    return PathSegment(fitting.id, None, "horizontal_fitting", "straight", pos, pointing, feats)
+    return PathSegment(fitting.id, None, topology, "straight", pos, pointing, feats)
+
+
+def _rod_hits_body(tips: FloatArray, pointing: FloatArray, body: tuple[Cylinder, ...], probe: ProbeBody) -> bool:
+    """Whether the rod at any of these poses comes too close to the given cylinders (exact, no index)."""
+    samples = rod_samples(tips, -pointing, probe).reshape(-1, 3)
+    starts, ends, radii = stack_cylinders(body)
+    n, c = len(samples), len(radii)
+    d = signed_distance_rowwise(np.repeat(samples, c, axis=0), np.tile(starts, (n, 1)), np.tile(ends, (n, 1)), np.tile(radii, n))
+    return bool((d.min() if len(d) else np.inf) < probe.radius_m + probe.clearance_m)
+
+
+@lru_cache(maxsize=256)
+def _canonical_loop(near_mm: float, spacing_mm: float) -> tuple[FloatArray, FloatArray]:
+    """A plunging loop round the z axis starting on +x (lengths in whole 0.01 mm steps, for caching)."""
+    return plunging_loop(
+        np.zeros(3), np.array([0.0, 0.0, 1.0]), near_mm / 1000.0, spacing_mm / 1000.0, start_direction=np.array([1.0, 0.0, 0.0])
+    )
+
+
+def _loop(
+    centre: FloatArray, axis: FloatArray, near_m: float, spacing_m: float, start_dir: FloatArray | None
+) -> tuple[FloatArray, FloatArray]:
+    pos0, dir0 = _canonical_loop(round(near_m * 1000.0, 2), round(spacing_m * 1000.0, 2))
+    a = axis / np.linalg.norm(axis)
+    u = any_perpendicular(a) if start_dir is None else start_dir - np.dot(start_dir, a) * a
+    if np.linalg.norm(u) < 1e-9:
+        u = any_perpendicular(a)
+    u = u / np.linalg.norm(u)
+    R = np.stack([u, np.cross(a, u), a], axis=1)
+    return centre + pos0 @ R.T, dir0 @ R.T
 
 
 def loop_round_feature(
-    fitting: FittingSpec,
-    feature: WorldFeature,
-    body: tuple[Cylinder, ...],
-    topology: str,
-    obstacles: ObstacleIndex,
-    options: GenerationOptions,
+    fitting: FittingSpec, feature: WorldFeature, body: tuple[Cylinder, ...], topology: str, options: GenerationOptions
 ) -> PathSegment:
     """A plunging loop round one sealing circle, moved clear of the nuts where the rod would hit them.
 
     The loop stays in the circle's plane at the circle's radius plus the stand-off
     when the probe fits there; otherwise it is shifted along the axis away from the
     body (out over the tube) by up to two rod diameters, and failing that widened to
-    clear the body's profile.
+    clear the body's profile — the collision with the union nuts that the study's
+    prototype still had.
     """
     axis = feature.axis_world / np.linalg.norm(feature.axis_world)
     centre0 = feature.centre_world_m
-    body_centre = fitting.position_world_m
-    outward = 1.0 if float(np.dot(centre0 - body_centre, axis)) >= 0 else -1.0
+    s0 = float(np.dot(centre0 - fitting.position_world_m, axis))
+    outward = 1.0 if s0 >= 0 else -1.0
     rod = options.probe.radius_m
     start_dir = UP_WORLD if abs(float(np.dot(UP_WORLD, axis))) < 0.99 else None
-    own = ObstacleIndex({fitting.id: body})
-    candidates: list[tuple[FloatArray, float]] = []
     near0 = feature.radius_m + options.standoff_m
-    for shift in (0.0, rod + 0.0005, rod + 0.002, 2 * rod + 0.002):
-        candidates.append((centre0 + outward * shift * axis, near0))
-    env = _envelope_radius(
-        body,
-        body_centre,
-        axis,
-        float(np.dot(centre0 - body_centre, axis)) - rod - 0.001,
-        float(np.dot(centre0 - body_centre, axis)) + rod + 0.001,
-    )
+    candidates = [(centre0 + outward * shift * axis, near0) for shift in (0.0, rod + 0.0005, rod + 0.002, 2 * rod + 0.002)]
+    env = _envelope_radius(body, fitting.position_world_m, axis, s0 - rod - 0.001, s0 + rod + 0.001)
     candidates.append((centre0, max(env, feature.radius_m) + options.standoff_m))
-    pos = pointing = None
     for c, near in candidates:
-        pos, pointing = plunging_loop(c, axis, near, options.curved_spacing_m, start_direction=start_dir)
-        if not own.rod_collides(pos, -pointing, options.probe).any():
+        pos, pointing = _loop(c, axis, near, options.curved_spacing_m, start_dir)
+        if not _rod_hits_body(pos, pointing, body, options.probe):
             break
-    assert pos is not None and pointing is not None
     return PathSegment(
         fitting.id, feature.feature_id, topology, "loop", pos, pointing, [feature.feature_id] * len(pos), closed=True
     )
 
 
+def feature_lines(features: list[WorldFeature]) -> list[list[WorldFeature]]:
+    """Sealing circles grouped by the straight line their axes share (a union: one line; a tee: run and branch)."""
+    groups: list[list[WorldFeature]] = []
+    for f in features:
+        a = f.axis_world / np.linalg.norm(f.axis_world)
+        for g in groups:
+            g0 = g[0]
+            b = g0.axis_world / np.linalg.norm(g0.axis_world)
+            off = f.centre_world_m - g0.centre_world_m
+            if abs(float(np.dot(a, b))) > 0.999 and np.linalg.norm(off - np.dot(off, b) * b) < 1e-4:
+                g.append(f)
+                break
+        else:
+            groups.append([f])
+    return groups
+
+
 def fitting_segments(
     fitting: FittingSpec, world: WorldLayout, obstacles: ObstacleIndex, options: GenerationOptions
 ) -> tuple[list[PathSegment], list[str]]:
-    topology = _fitting_topology(world.orientations[fitting.id])
-    path, warn = choose_path(fitting, topology, options, "")
-    warnings = [warn] if warn else []
+    """Per line of sealing circles: a straight pass where the line is horizontal, loops where it is vertical.
+
+    A tee on a horizontal run with its branch up thus gets a straight pass over the
+    run's nuts and loops round the branch's; the mode override applies to every line.
+    """
     features = world.features[fitting.id]
     body = world.bodies[fitting.id]
     if not features:
-        warnings.append(f"{fitting.id}: fitting type {fitting.fitting_type!r} has no sealing features; nothing to inspect")
-        return [], warnings
-    if path == "straight" and topology == "horizontal_fitting":
-        return [straight_pass_over_fitting(fitting, features, body, options)], warnings
-    if path == "straight":
-        # Forced straight on a vertical or inclined fitting: a line along its open side.
-        axis = fitting.axis_world
-        s = [float(np.dot(f.centre_world_m - fitting.position_world_m, axis)) for f in features]
-        side = _open_side(np.array([fitting.position_world_m]), axis, obstacles, options, max(f.radius_m for f in features), None)
-        env = max(_envelope_radius(body, fitting.position_world_m, axis, -1.0, 1.0), max(f.radius_m for f in features))
-        a = fitting.position_world_m + (min(s) - 0.01) * axis + side * (env + options.standoff_m)
-        b = fitting.position_world_m + (max(s) + 0.01) * axis + side * (env + options.standoff_m)
-        pos, pointing = straight_line(a, b, -side, options.curved_spacing_m)
-        return [PathSegment(fitting.id, None, topology, "straight", pos, pointing, [None] * len(pos))], warnings
-    return [loop_round_feature(fitting, f, body, topology, obstacles, options) for f in features], warnings
+        return [], [f"{fitting.id}: fitting type {fitting.fitting_type!r} has no sealing features; nothing to inspect"]
+    warnings: list[str] = []
+    lines = feature_lines(features)
+    choices = []
+    for line in lines:
+        topology = _fitting_topology(classify_direction(line[0].axis_world / np.linalg.norm(line[0].axis_world)))
+        where = f" line through {line[0].feature_id}" if len(lines) > 1 else ""
+        path, warn = choose_path(fitting, topology, options, where)
+        if warn:
+            warnings.append(warn)
+        choices.append((path, topology))
+    # Identical fittings at the same orientation get identical paths up to translation.
+    key = (fitting.fitting_type, np.round(fitting.T_world_component[:3, :3], 9).tobytes(), tuple(choices), options)
+    cached = _FITTING_PATHS.get(key)
+    if cached is None:
+        cached = []
+        for line, (path, topology) in zip(lines, choices, strict=True):
+            if path == "straight":
+                cached.append(straight_pass_over_leg(fitting, line, body, topology, options))
+            else:
+                cached += [loop_round_feature(fitting, f, body, topology, options) for f in line]
+        cached = [replace(seg, positions_m=seg.positions_m - fitting.position_world_m) for seg in cached]
+        if len(_FITTING_PATHS) > 4096:
+            _FITTING_PATHS.clear()
+        _FITTING_PATHS[key] = cached
+    segments = [replace(seg, component_id=fitting.id, positions_m=seg.positions_m + fitting.position_world_m) for seg in cached]
+    return segments, warnings
+
+
+_FITTING_PATHS: dict[object, list[PathSegment]] = {}
+"""Generated fitting paths relative to the fitting's origin, by type, rotation, path choice and options."""
 
 
 # --- reachability ---------------------------------------------------------------------
-
-
-def reachable_mask(
-    segment: PathSegment, access: FloatArray | None, obstacles: ObstacleIndex, options: GenerationOptions
-) -> np.ndarray:
-    """Boolean ``(N,)``: poses whose handle is inside the access cone and whose rod is clear."""
-    handle = -segment.pointing
-    ok = np.ones(len(handle), dtype=bool)
-    if access is not None:
-        ok &= handle @ access >= np.cos(np.radians(options.access_cone_deg))
-    ok &= ~obstacles.rod_collides(segment.positions_m, handle, options.probe)
-    return ok
 
 
 def split_reachable(segment: PathSegment, ok: np.ndarray) -> list[PathSegment]:
@@ -389,25 +432,52 @@ def split_reachable(segment: PathSegment, ok: np.ndarray) -> list[PathSegment]:
     return out
 
 
-def component_paths(
+def raw_segments(
     component: ComponentSpec, world: WorldLayout, obstacles: ObstacleIndex, options: GenerationOptions
-) -> ComponentPaths:
-    """Stage 3 for one component: generate, filter unreachable poses, keep the reachable runs."""
+) -> tuple[list[PathSegment], list[str]]:
+    """Stage 3 generation for one component, before unreachable poses are filtered."""
     if isinstance(component, PipeSpec):
-        raw, warnings = pipe_segments(component, world.runs[component.id], obstacles, options)
+        return pipe_segments(component, world.runs[component.id], obstacles, options)
+    return fitting_segments(component, world, obstacles, options)
+
+
+REMOVED_SHARE_WARNING = 0.25
+"""Warn about removed poses only when a component loses more than this share of them."""
+
+
+def filter_reachable(
+    components: list[ComponentSpec], raw: dict[str, list[PathSegment]], obstacles: ObstacleIndex, options: GenerationOptions
+) -> dict[str, ComponentPaths]:
+    """Drop unreachable poses of every component at once (one batched collision query), keep the reachable runs."""
+    flat = [(c, seg) for c in components for seg in raw[c.id]]
+    if flat:
+        tips = np.concatenate([seg.positions_m for _, seg in flat])
+        handles = -np.concatenate([seg.pointing for _, seg in flat])
+        clear = ~obstacles.rod_collides(tips, handles, options.probe)
     else:
-        raw, warnings = fitting_segments(component, world, obstacles, options)
-    access = None if component.attributes.access_direction is None else np.asarray(component.attributes.access_direction)
-    kept: list[PathSegment] = []
-    removed = 0
-    for seg in raw:
-        ok = reachable_mask(seg, access, obstacles, options)
-        removed += int((~ok).sum())
-        kept += split_reachable(seg, ok)
-    if removed:
-        warnings.append(f"{component.id}: {removed} unreachable poses removed (access direction, mounting surface or collision)")
-    covered = {s.feature_id for s in kept if s.feature_id}
-    for seg in raw:
-        if seg.feature_id and seg.feature_id not in covered:
-            warnings.append(f"{component.id}: sealing feature {seg.feature_id} cannot be reached; it is not inspected")
-    return ComponentPaths(component.id, kept, removed, warnings)
+        clear = np.zeros(0, dtype=bool)
+    out = {c.id: ComponentPaths(c.id, []) for c in components}
+    k = 0
+    for c, seg in flat:
+        n = len(seg.positions_m)
+        ok = clear[k : k + n].copy()
+        k += n
+        if c.attributes.access_direction is not None:
+            ok &= -seg.pointing @ np.asarray(c.attributes.access_direction) >= np.cos(np.radians(options.access_cone_deg))
+        paths = out[c.id]
+        paths.removed_poses += int((~ok).sum())
+        paths.segments += split_reachable(seg, ok)
+    for c in components:
+        paths = out[c.id]
+        total = sum(len(seg.positions_m) for seg in raw[c.id])
+        if total and paths.removed_poses > REMOVED_SHARE_WARNING * total:
+            paths.warnings.append(
+                f"{c.id}: {paths.removed_poses} of {total} poses unreachable (access direction, mounting surface or collision) and removed"
+            )
+        covered = {s.feature_id for s in paths.segments if s.feature_id}
+        covered |= {f for s in paths.segments for f in s.feature_of_pose if f}
+        for seg in raw[c.id]:
+            wanted = {seg.feature_id} if seg.feature_id else {f for f in seg.feature_of_pose if f}
+            for fid in sorted(wanted - covered):
+                paths.warnings.append(f"{c.id}: sealing feature {fid} cannot be reached; it is not inspected")
+    return out

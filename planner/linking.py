@@ -18,7 +18,7 @@ import numpy as np
 
 from planner.collision import ObstacleIndex, ProbeBody
 from planner.generation import PathSegment
-from sniffpath.conventions import FloatArray
+from sniffpath.conventions import UP_WORLD, FloatArray
 
 
 def _end_cost(here: FloatArray, seg: PathSegment) -> tuple[float, PathSegment]:
@@ -109,6 +109,25 @@ class Transit:
         return float(np.linalg.norm(np.diff(self.positions_m, axis=0), axis=1).sum())
 
 
+def straight_moves_clear(
+    a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, obstacles: ObstacleIndex, probe: ProbeBody, step_m: float
+) -> np.ndarray:
+    """For M straight moves (all ``(M, 3)``): whether the rod stays clear along each, in one batched query."""
+    m = len(a)
+    if m == 0:
+        return np.zeros(0, dtype=bool)
+    n = np.maximum(2, np.ceil(np.linalg.norm(b - a, axis=1) / step_m).astype(np.int64) + 1)
+    move = np.repeat(np.arange(m), n)
+    k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    s = (k / (n[move] - 1))[:, None]
+    p = a[move] + s * (b[move] - a[move])
+    d = (1 - s) * da[move] + s * db[move]
+    norm = np.linalg.norm(d, axis=1, keepdims=True)
+    d = np.where(norm > 1e-6, d / np.where(norm > 1e-6, norm, 1.0), da[move])
+    hit = obstacles.rod_collides(p, -d, probe)
+    return ~np.logical_or.reduceat(hit, np.r_[0, np.cumsum(n)[:-1]])
+
+
 def plan_transit(
     a: FloatArray,
     da: FloatArray,
@@ -117,9 +136,18 @@ def plan_transit(
     obstacles: ObstacleIndex,
     probe: ProbeBody,
     options: TransitOptions,
+    straight_clear: bool | None = None,
 ) -> Transit:
-    """A collision-checked move from pose (a, da) to pose (b, db): straight, or backed off by a clearance."""
-    if _move_clear(a, b, da, db, obstacles, probe, options.step_m):
+    """A collision-checked move from pose (a, da) to pose (b, db): straight, backed off, or round an obstacle.
+
+    ``straight_clear`` passes in a batched check of the straight move. When the
+    straight move is blocked, the probe backs off along its handle by a growing
+    clearance, crosses there and comes down; failing that it detours sideways or
+    over the top through a via point beside the move's middle.
+    """
+    if straight_clear is None:
+        straight_clear = _move_clear(a, b, da, db, obstacles, probe, options.step_m)
+    if straight_clear:
         return Transit(np.stack([a, b]), np.stack([da, db]), True)
     for h in options.clearances_m:
         a_up = a - da * h
@@ -127,4 +155,33 @@ def plan_transit(
         legs = [(a, a_up, da, da), (a_up, b_up, da, db), (b_up, b, db, db)]
         if all(_move_clear(p, q, dp, dq, obstacles, probe, options.step_m) for p, q, dp, dq in legs):
             return Transit(np.stack([a, a_up, b_up, b]), np.stack([da, da, db, db]), True)
+    back = options.clearances_m[0]
+    a_up, b_up = a - da * back, b - db * back
+    move = b_up - a_up
+    side = np.cross(move, UP_WORLD)
+    if np.linalg.norm(side) < 1e-9:
+        side = np.array([1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    mid = 0.5 * (a_up + b_up)
+    for h in options.clearances_m[1:]:
+        for e in (UP_WORLD, side, -side):
+            via = mid + e * h
+            dv = da if float(np.dot(da, db)) > 0 else db
+            legs = [(a, a_up, da, da), (a_up, via, da, dv), (via, b_up, dv, db), (b_up, b, db, db)]
+            if all(_move_clear(p, q, dp, dq, obstacles, probe, options.step_m) for p, q, dp, dq in legs):
+                return Transit(np.stack([a, a_up, via, b_up, b]), np.stack([da, da, dv, db, db]), True)
+    back = options.clearances_m[0]
+    a_up, b_up = a - da * back, b - db * back
+    side = np.cross(b_up - a_up, UP_WORLD)
+    if np.linalg.norm(side) < 1e-9:
+        side = np.array([1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    mid = 0.5 * (a_up + b_up)
+    dv = da if float(np.dot(da, db)) > 0 else db
+    for h in options.clearances_m[1:]:
+        for e in (UP_WORLD, side, -side):
+            via = mid + e * h
+            legs = [(a, a_up, da, da), (a_up, via, da, dv), (via, b_up, dv, db), (b_up, b, db, db)]
+            if all(_move_clear(p, q, dp, dq, obstacles, probe, options.step_m) for p, q, dp, dq in legs):
+                return Transit(np.stack([a, a_up, via, b_up, b]), np.stack([da, da, dv, db, db]), True)
     return Transit(np.stack([a, b]), np.stack([da, db]), False)

@@ -19,20 +19,20 @@ from planner.catalog import FeatureCatalog
 from planner.chains import Link, links_from_ports
 from planner.collision import ObstacleIndex
 from planner.errors import InputError, Problem
-from planner.generation import ComponentPaths, GenerationOptions, PathSegment, component_paths
+from planner.generation import GenerationOptions, PathSegment, filter_reachable, raw_segments
 from planner.geometry import WorldLayout, build_world
 from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, feature_site, run_site
-from planner.linking import TransitOptions, order_segments, plan_transit
+from planner.linking import TransitOptions, order_segments, plan_transit, straight_moves_clear
 from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
 from planner.ordering import STRATEGIES, Node, Visit
 from planner.plan import OrderStep, Plan, Segment
-from planner.speeds import SpeedDesigner
+from planner.speeds import SpeedDesign, SpeedDesigner
 from rules.table import TABLE_SENSOR
 from simulator.sensor import SensorProfile
 from sniffpath.conventions import (
     FloatArray,
-    R_world_probe_from_direction,
+    R_world_probe_from_directions,
     quat_wxyz_from_matrix,
     quats_in_one_hemisphere,
     transform_points,
@@ -156,13 +156,13 @@ class _Assembler:
             Segment(len(self.segments), component_id, feature_id, topology, kind, v, length, duration, start, stop)
         )
 
-    def transit_to(self, p: FloatArray, d: FloatArray, label: str) -> None:
+    def transit_to(self, p: FloatArray, d: FloatArray, label: str, straight_clear: bool | None = None) -> None:
         if not self.pos:
             return
         a, da = self.pos[-1], self.dirs[-1]
         if float(np.linalg.norm(p - a)) < 1e-9 and float(np.dot(d, da)) > 1 - 1e-9:
             return
-        tr = plan_transit(a, da, p, d, self.obstacles, self.options.generation.probe, self.options.transit)
+        tr = plan_transit(a, da, p, d, self.obstacles, self.options.generation.probe, self.options.transit, straight_clear)
         if not tr.clear:
             self.warnings.append(f"transit {label}: no collision-free move found; the straight move is kept, check it on site")
         start = len(self.pos)
@@ -212,13 +212,23 @@ def plan_world(
     visits: list[Visit] = order_fn(nodes, layout.start_world_m, links)
     progress(f"order: {len(visits)} components by '{strategy}' in {time.perf_counter() - t0:.2f} s")
     t1 = time.perf_counter()
+    raw: dict[str, list[PathSegment]] = {}
+    gen_warnings: list[str] = []
+    for c in layout.components:
+        raw[c.id], w = raw_segments(c, world, obstacles, options.generation)
+        gen_warnings += w
+    reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation)
+    progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")
+    t2 = time.perf_counter()
     designer = SpeedDesigner(sensor, options.required_margin, options.speed_floor_m_s, options.repetitions, options.seed)
     asm = _Assembler(obstacles, options)
+    asm.warnings += gen_warnings
     order_steps: list[OrderStep] = []
     here = visits[0].entry_m if visits else np.zeros(3)
-    last_report = time.perf_counter()
-    for k, visit in enumerate(visits):
-        paths: ComponentPaths = component_paths(layout.component(visit.component_id), world, obstacles, options.generation)
+    # Pass 1: the order of segments and their speeds.
+    planned: list[tuple[PathSegment, SpeedDesign]] = []
+    for visit in visits:
+        paths = reachable[visit.component_id]
         asm.warnings += paths.warnings
         segs = order_segments(here, paths.segments)
         if not segs:
@@ -233,18 +243,30 @@ def plan_world(
                 asm.warnings.append(
                     f"{s.component_id}: {sensor.name} cannot reach SM_kons {options.required_margin:g} on this {s.kind} path even holding still"
                 )
-            asm.transit_to(s.positions_m[0], s.pointing[0], f"to {s.component_id}")
-            dwell_s = design.dwell_s if np.isfinite(design.dwell_s) else 0.0
-            asm.inspect(s, design.v_m_s, design.dwell_pose if dwell_s > 0 else None, dwell_s)
+            planned.append((s, design))
         order_steps.append(OrderStep(visit.component_id, segs[0].positions_m[0], segs[-1].positions_m[-1]))
         here = segs[-1].positions_m[-1]
-        if time.perf_counter() - last_report > 2.0:
-            progress(f"generate: {k + 1}/{len(visits)} components")
-            last_report = time.perf_counter()
-    progress(f"generate + link: {len(asm.pos)} poses, {len(asm.segments)} segments in {time.perf_counter() - t1:.2f} s")
+    # Pass 2: every straight transit checked in one batch; blocked ones find a way round.
+    ends = [(planned[i][0], planned[i + 1][0]) for i in range(len(planned) - 1)]
+    clear = straight_moves_clear(
+        np.array([x.positions_m[-1] for x, _ in ends]).reshape(-1, 3),
+        np.array([x.pointing[-1] for x, _ in ends]).reshape(-1, 3),
+        np.array([y.positions_m[0] for _, y in ends]).reshape(-1, 3),
+        np.array([y.pointing[0] for _, y in ends]).reshape(-1, 3),
+        obstacles,
+        options.generation.probe,
+        options.transit.step_m,
+    )
+    progress(f"link: {len(ends)} transits checked, {int((~clear).sum())} need a way round")
+    for i, (s, design) in enumerate(planned):
+        if i > 0:
+            asm.transit_to(s.positions_m[0], s.pointing[0], f"to {s.component_id}", bool(clear[i - 1]))
+        dwell_s = design.dwell_s if np.isfinite(design.dwell_s) else 0.0
+        asm.inspect(s, design.v_m_s, design.dwell_pose if dwell_s > 0 else None, dwell_s)
+    progress(f"link + speeds: {len(asm.pos)} poses, {len(asm.segments)} segments in {time.perf_counter() - t2:.2f} s")
     if asm.pos:
         dirs = np.array(asm.dirs)
-        R = np.stack([R_world_probe_from_direction(d / np.linalg.norm(d)) for d in dirs])
+        R = R_world_probe_from_directions(dirs)
         wxyz = quats_in_one_hemisphere(quat_wxyz_from_matrix(R))
         positions = np.array(asm.pos)
     else:

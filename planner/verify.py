@@ -36,7 +36,7 @@ from planner.plan import Plan
 from rules.margin import sm_kons
 from simulator.ensemble import detection_rate, ensemble_peaks, reach_m
 from simulator.sensor import SensorProfile
-from sniffpath.conventions import FloatArray, PROBE_AXIS_PROBE, matrix_from_quat_wxyz
+from sniffpath.conventions import PROBE_AXIS_PROBE, FloatArray, matrix_from_quat_wxyz
 
 
 @dataclass(frozen=True)

@@ -356,3 +356,19 @@ def R_world_probe_from_direction(direction_world: ArrayLike, up_hint_world: Arra
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     return np.stack([x, y, z], axis=1)
+
+
+def R_world_probe_from_directions(directions_world: ArrayLike) -> FloatArray:
+    """Vectorised :func:`R_world_probe_from_direction` for unit directions ``(N, 3)``: rotations ``(N, 3, 3)``."""
+    z = np.asarray(directions_world, dtype=np.float64).reshape(-1, 3)
+    z = z / np.linalg.norm(z, axis=1, keepdims=True)
+    x = UP_WORLD[None, :] - (z @ UP_WORLD)[:, None] * z
+    weak = np.linalg.norm(x, axis=1) < 1e-6
+    alt = np.array([1.0, 0.0, 0.0])[None, :] - z[:, :1] * z
+    x = np.where(weak[:, None], alt, x)
+    weak2 = np.linalg.norm(x, axis=1) < 1e-6
+    alt2 = np.array([0.0, 1.0, 0.0])[None, :] - z[:, 1:2] * z
+    x = np.where(weak2[:, None], alt2, x)
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=2)

@@ -21,7 +21,13 @@ def _catalog_schema() -> dict[str, Any]:
     return CatalogFile.model_json_schema()
 
 
-SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {"layout": _layout_schema, "catalog": _catalog_schema}
+def _plan_schema() -> dict[str, Any]:
+    from planner.plan_schema import plan_json_schema
+
+    return plan_json_schema()
+
+
+SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {"layout": _layout_schema, "catalog": _catalog_schema, "plan": _plan_schema}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
