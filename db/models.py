@@ -178,3 +178,21 @@ class StoredPlanFittingType(Base):
     fitting_type_id: Mapped[int] = mapped_column(
         ForeignKey("fitting_types.id", ondelete="RESTRICT"), primary_key=True, index=True
     )
+
+
+class ApiTokenRow(Base):
+    """A stored API token: only the SHA-256 of the random secret is kept, never the secret itself.
+
+    The token is 256 random bits (``secrets.token_urlsafe``), so a plain hash is
+    enough: there is nothing to guess that a slow hash would protect. Revoking sets
+    ``revoked_at`` (the row stays, so ``token list`` shows who had access).
+    """
+
+    __tablename__ = "api_tokens"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(NAME_LENGTH), default="")
+    role: Mapped[str] = mapped_column(String(16))
+    token_sha256: Mapped[str] = mapped_column(String(64), unique=True)
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utc_now)
+    revoked_at: Mapped[datetime | None] = mapped_column(UtcDateTime, nullable=True)

@@ -15,6 +15,7 @@ from fastapi import APIRouter, FastAPI
 
 from db.engine import connect
 from server.errors import install_error_handlers
+from server.hardening import install_hardening
 from server.routers import exports, fitting_types, meshes, sealing_features, sensor_profiles
 from sniffpath import __version__
 from sniffpath.settings import Settings, get_settings
@@ -47,6 +48,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.database = database
     install_error_handlers(app)
+    install_hardening(app, settings, database)  # access control, limits, CORS, health (docs/hardening.md)
     api = APIRouter(prefix="/api")
     for router in API_ROUTERS:
         api.include_router(router)

@@ -36,7 +36,7 @@ def test_the_models_and_the_migration_scripts_agree(migrated_url: str) -> None:
     finally:
         db.dispose()
     assert diff == []
-    assert current_revision(migrated_url) == head_revision() == "r0002"
+    assert current_revision(migrated_url) == head_revision() == "r0003"
 
 
 def test_data_inserted_at_the_first_revision_survives_the_upgrade_to_head(database_url: str) -> None:
@@ -90,7 +90,7 @@ def test_upgrade_twice_is_a_no_op(seeded_url: str) -> None:
         db.dispose()
 
 
-@pytest.mark.parametrize("revision", ["r0003", "nonsense"])
+@pytest.mark.parametrize("revision", ["r0099", "nonsense"])
 def test_an_unknown_revision_is_refused(migrated_url: str, revision: str) -> None:
     with pytest.raises(Exception, match=revision):
         upgrade(migrated_url, revision)

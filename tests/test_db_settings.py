@@ -23,7 +23,7 @@ def test_defaults_and_environment(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 @pytest.mark.parametrize(
-    ("spec", "message"), [("tok1", "expected TOKEN:ROLE"), ("tok1:admin", "role must be one of viewer, editor")]
+    ("spec", "message"), [("tok1", "expected TOKEN:ROLE"), ("tok1:root", "role must be one of viewer, planner, editor, admin")]
 )
 def test_malformed_token_lists_are_refused(spec: str, message: str) -> None:
     with pytest.raises(ValueError, match=message):

@@ -74,7 +74,10 @@ def test_mounted_in_the_app_with_bodies_from_the_database(seeded_database: Datab
     app_module = pytest.importorskip("server.app", reason="server/app.py is not there yet")
     from sniffpath.settings import get_settings
 
-    with TestClient(app_module.create_app(get_settings(database_url=seeded_database.url))) as client:
+    # Every non-GET request needs a token (docs/hardening.md); exports need a viewer one.
+    settings = get_settings(database_url=seeded_database.url, api_tokens="export-viewer-token:viewer")
+    with TestClient(app_module.create_app(settings), headers={"Authorization": "Bearer export-viewer-token"}) as client:
+        assert client.post("/api/exports/csv", json=plan_doc, headers={"Authorization": ""}).status_code == 401
         r = client.post("/api/exports/glb", params={"frame": "union"}, json=plan_doc)
         assert r.status_code == 200, r.text
         assert r.content[:4] == b"glTF"

@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "db",
         help="migrate, seed, export and import the feature database",
-        description="Manage the feature database (fitting types, sealing features, sensor profiles).",
+        description="Manage the feature database (fitting types, sealing features, sensor profiles), its backups and restores.",
     )
     p.add_argument("--database-url", help="SQLAlchemy URL (default: SNIFFPATH_DATABASE_URL or sqlite:///data/sniffpath.db)")
     dbsub = p.add_subparsers(dest="db_command", metavar="DB_COMMAND", required=True)
@@ -45,6 +45,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     cur = dbsub.add_parser("current", help="print the schema revision of the database")
     cur.set_defaults(func=run_current)
+
+    bak = dbsub.add_parser("backup", help="write a backup file (SQLite online backup; pg_dump for PostgreSQL)")
+    bak.add_argument("file", help="backup file to write (replaced if it exists)")
+    bak.set_defaults(func=run_backup)
+
+    res = dbsub.add_parser("restore", help="restore a backup file into the database (empty, or replaced with --force)")
+    res.add_argument("file", help="a file written by `sniffpath db backup`")
+    res.add_argument("--force", action="store_true", help="replace the target database's contents")
+    res.set_defaults(func=run_restore)
 
 
 def database_url(args: argparse.Namespace) -> str:
@@ -133,4 +142,32 @@ def run_current(args: argparse.Namespace) -> int:
 
     current = current_revision(database_url(args))
     print(dumps({"current": current, "head": head_revision()}))
+    return 0
+
+
+def run_backup(args: argparse.Namespace) -> int:
+    from db.backup import BackupError, backup
+    from sniffpath.cli import CliError
+
+    try:
+        path = backup(database_url(args), args.file)
+    except BackupError as exc:
+        raise CliError(str(exc)) from None
+    progress(f"backup written to {path} ({path.stat().st_size:,} bytes)")
+    return 0
+
+
+def run_restore(args: argparse.Namespace) -> int:
+    from db.backup import BackupError, restore
+    from db.migrate import current_revision, head_revision
+    from sniffpath.cli import CliError
+
+    url = database_url(args)
+    try:
+        restore(url, args.file, force=args.force)
+    except BackupError as exc:
+        raise CliError(str(exc)) from None
+    revision = current_revision(url)
+    hint = "" if revision == head_revision() else f"; run `sniffpath db upgrade` to bring it to {head_revision()}"
+    progress(f"restored {args.file} (revision {revision}){hint}")
     return 0
