@@ -36,7 +36,9 @@ from sniffpath.conventions import UP_WORLD, FloatArray, any_perpendicular
 @dataclass(frozen=True)
 class GenerationOptions:
     standoff_m: float = 0.002
-    """Gap between the probe tip and the surface in the near-surface zone."""
+    """Gap between the probe tip and the surface in the near-surface zone (plunging paths and loops dip to it)."""
+    straight_standoff_m: float = 0.005
+    """Gap of a straight pass above the surface: the stand-off of the study's straight passes the simulator is calibrated on."""
     straight_spacing_m: float = 0.02
     """Pose spacing on straight passes (lines need few poses)."""
     curved_spacing_m: float = 0.005
@@ -195,6 +197,7 @@ def pipe_segments(
             warnings.append(warn)
         pts = run.points_world_m
         near = run.radius_m + options.standoff_m
+        above = run.radius_m + options.straight_standoff_m
         for k in range(len(pts) - 1):
             a, b = pts[k], pts[k + 1]
             tangent = (b - a) / np.linalg.norm(b - a)
@@ -203,7 +206,7 @@ def pipe_segments(
                 if np.linalg.norm(top) < 1e-6:  # a straight line up a vertical pipe: along the open side
                     top = _open_side(pts, tangent, obstacles, options, run.radius_m, access)
                 top /= np.linalg.norm(top)
-                pos, pointing = straight_line(a + top * near, b + top * near, -top, options.straight_spacing_m)
+                pos, pointing = straight_line(a + top * above, b + top * above, -top, options.straight_spacing_m)
                 kind = "straight"
             else:
                 side = UP_WORLD - np.dot(UP_WORLD, tangent) * tangent
@@ -262,7 +265,7 @@ def straight_pass_over_leg(
     rod = options.probe.radius_m
     radius = max(f.radius_m for f in features)
     heights = np.array([max(_envelope_radius(body, origin, axis, x - rod, x + rod), radius) for x in s_all])
-    pos = origin + s_all[:, None] * axis + (heights + options.standoff_m)[:, None] * up
+    pos = origin + s_all[:, None] * axis + (heights + options.straight_standoff_m)[:, None] * up
     feats: list[str | None] = []
     for x in s_all:
         near = [f for f in features if abs(float(np.dot(f.centre_world_m - origin, axis)) - x) <= half]

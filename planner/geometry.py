@@ -53,7 +53,7 @@ class PipeRun:
         return float(np.linalg.norm(np.diff(self.points_world_m, axis=0), axis=1).sum())
 
 
-def pipe_runs(pipe: PipeSpec, bend_step_deg: float = 15.0) -> list[PipeRun]:
+def pipe_runs(pipe: PipeSpec, bend_step_deg: float = 5.0) -> list[PipeRun]:
     """Split a pipe's polyline into straight runs and bends (where ``bend_radius_m`` is set)."""
     pts = pipe.axis_world_m
     seg = np.diff(pts, axis=0)
@@ -179,10 +179,14 @@ def fitting_body(fitting: FittingSpec, fitting_type: FittingType) -> tuple[Cylin
     )
 
 
-def pipe_body(pipe: PipeSpec) -> tuple[Cylinder, ...]:
-    """World-frame cylinders along the pipe's polyline (bends approximated by their corner segments)."""
-    pts = pipe.axis_world_m
-    return tuple(Cylinder(start_m=pts[i], end_m=pts[i + 1], radius_m=pipe.radius_m) for i in range(len(pts) - 1))
+def pipe_body(pipe: PipeSpec, runs: list[PipeRun] | None = None) -> tuple[Cylinder, ...]:
+    """World-frame cylinders along the pipe's centre line, bends as chords of their arcs."""
+    runs = pipe_runs(pipe) if runs is None else runs
+    cyls = []
+    for run in runs:
+        pts = run.points_world_m
+        cyls += [Cylinder(start_m=pts[i], end_m=pts[i + 1], radius_m=pipe.radius_m) for i in range(len(pts) - 1)]
+    return tuple(cyls)
 
 
 @dataclass(frozen=True)
@@ -207,7 +211,7 @@ def build_world(layout: Layout, catalog: FeatureCatalog) -> WorldLayout:
     for c in layout.components:
         if isinstance(c, PipeSpec):
             runs[c.id] = pipe_runs(c)
-            bodies[c.id] = pipe_body(c)
+            bodies[c.id] = pipe_body(c, runs[c.id])
         else:
             ft = types.get(c.fitting_type) or catalog.fitting_type(c.fitting_type)
             assert ft is not None, f"unknown fitting type {c.fitting_type!r}; call check_fitting_types first"

@@ -77,25 +77,6 @@ class TransitOptions:
     """Back-off distances tried, in order, when the straight move is blocked."""
 
 
-def _interpolate(a: FloatArray, b: FloatArray, da: FloatArray, db: FloatArray, step_m: float) -> tuple[FloatArray, FloatArray]:
-    """Points ``(K, 3)`` and pointing directions ``(K, 3)`` along a straight move (directions blended)."""
-    n = max(2, int(np.ceil(float(np.linalg.norm(b - a)) / step_m)) + 1)
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    p = a + s * (b - a)
-    d = (1 - s) * da + s * db
-    norm = np.linalg.norm(d, axis=1, keepdims=True)
-    # Opposite directions blend through zero: fall back to the start direction there.
-    d = np.where(norm > 1e-6, d / np.where(norm > 1e-6, norm, 1.0), da)
-    return p, d
-
-
-def _move_clear(
-    a: FloatArray, b: FloatArray, da: FloatArray, db: FloatArray, obstacles: ObstacleIndex, probe: ProbeBody, step_m: float
-) -> bool:
-    p, d = _interpolate(a, b, da, db, step_m)
-    return not bool(obstacles.rod_collides(p, -d, probe).any())
-
-
 @dataclass
 class Transit:
     """Waypoints of a transit move ``(K, 3)`` and their pointing directions ``(K, 3)``, ends included."""
@@ -128,7 +109,20 @@ def straight_moves_clear(
     return ~np.logical_or.reduceat(hit, np.r_[0, np.cumsum(n)[:-1]])
 
 
-def plan_transit(
+def _legs_clear(
+    legs: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]],
+    obstacles: ObstacleIndex,
+    probe: ProbeBody,
+    step_m: float,
+    per: int,
+) -> np.ndarray:
+    """Check many moves made of ``per`` legs each (legs listed move by move) in one batch."""
+    a, b, da, db = (np.array([leg[k] for leg in legs]).reshape(-1, 3) for k in range(4))
+    ok = straight_moves_clear(a, da, b, db, obstacles, probe, step_m)
+    return np.asarray(ok.reshape(-1, per).all(axis=1))
+
+
+def plan_transits(
     a: FloatArray,
     da: FloatArray,
     b: FloatArray,
@@ -136,52 +130,55 @@ def plan_transit(
     obstacles: ObstacleIndex,
     probe: ProbeBody,
     options: TransitOptions,
-    straight_clear: bool | None = None,
-) -> Transit:
-    """A collision-checked move from pose (a, da) to pose (b, db): straight, backed off, or round an obstacle.
+) -> list[Transit]:
+    """Collision-checked moves from poses (a, da) to (b, db), all ``(M, 3)``, checked in batches.
 
-    ``straight_clear`` passes in a batched check of the straight move. When the
-    straight move is blocked, the probe backs off along its handle by a growing
-    clearance, crosses there and comes down; failing that it detours sideways or
-    over the top through a via point beside the move's middle.
+    Each move is straight if it can be; else the probe backs off along its handle by
+    a growing clearance, crosses there and comes down; else it detours over the top
+    or to either side through a via point beside the move's middle. A move with no
+    clear way is kept straight and marked not clear.
     """
-    if straight_clear is None:
-        straight_clear = _move_clear(a, b, da, db, obstacles, probe, options.step_m)
-    if straight_clear:
-        return Transit(np.stack([a, b]), np.stack([da, db]), True)
+    m = len(a)
+    out: list[Transit | None] = [None] * m
+    clear = straight_moves_clear(a, da, b, db, obstacles, probe, options.step_m)
+    for k in np.flatnonzero(clear).tolist():
+        out[k] = Transit(np.stack([a[k], b[k]]), np.stack([da[k], db[k]]), True)
+    pending = [int(i) for i in np.flatnonzero(~clear)]
     for h in options.clearances_m:
-        a_up = a - da * h
-        b_up = b - db * h
-        legs = [(a, a_up, da, da), (a_up, b_up, da, db), (b_up, b, db, db)]
-        if all(_move_clear(p, q, dp, dq, obstacles, probe, options.step_m) for p, q, dp, dq in legs):
-            return Transit(np.stack([a, a_up, b_up, b]), np.stack([da, da, db, db]), True)
+        if not pending:
+            break
+        legs = []
+        for i in pending:
+            au, bu = a[i] - da[i] * h, b[i] - db[i] * h
+            legs += [(a[i], au, da[i], da[i]), (au, bu, da[i], db[i]), (bu, b[i], db[i], db[i])]
+        ok = _legs_clear(legs, obstacles, probe, options.step_m, 3)
+        for i, good in zip(pending, ok, strict=True):
+            if good:
+                out[i] = Transit(
+                    np.stack([a[i], a[i] - da[i] * h, b[i] - db[i] * h, b[i]]), np.stack([da[i], da[i], db[i], db[i]]), True
+                )
+        pending = [i for i, good in zip(pending, ok, strict=True) if not good]
     back = options.clearances_m[0]
-    a_up, b_up = a - da * back, b - db * back
-    move = b_up - a_up
-    side = np.cross(move, UP_WORLD)
-    if np.linalg.norm(side) < 1e-9:
-        side = np.array([1.0, 0.0, 0.0])
-    side /= np.linalg.norm(side)
-    mid = 0.5 * (a_up + b_up)
     for h in options.clearances_m[1:]:
-        for e in (UP_WORLD, side, -side):
-            via = mid + e * h
-            dv = da if float(np.dot(da, db)) > 0 else db
-            legs = [(a, a_up, da, da), (a_up, via, da, dv), (via, b_up, dv, db), (b_up, b, db, db)]
-            if all(_move_clear(p, q, dp, dq, obstacles, probe, options.step_m) for p, q, dp, dq in legs):
-                return Transit(np.stack([a, a_up, via, b_up, b]), np.stack([da, da, dv, db, db]), True)
-    back = options.clearances_m[0]
-    a_up, b_up = a - da * back, b - db * back
-    side = np.cross(b_up - a_up, UP_WORLD)
-    if np.linalg.norm(side) < 1e-9:
-        side = np.array([1.0, 0.0, 0.0])
-    side /= np.linalg.norm(side)
-    mid = 0.5 * (a_up + b_up)
-    dv = da if float(np.dot(da, db)) > 0 else db
-    for h in options.clearances_m[1:]:
-        for e in (UP_WORLD, side, -side):
-            via = mid + e * h
-            legs = [(a, a_up, da, da), (a_up, via, da, dv), (via, b_up, dv, db), (b_up, b, db, db)]
-            if all(_move_clear(p, q, dp, dq, obstacles, probe, options.step_m) for p, q, dp, dq in legs):
-                return Transit(np.stack([a, a_up, via, b_up, b]), np.stack([da, da, dv, db, db]), True)
-    return Transit(np.stack([a, b]), np.stack([da, db]), False)
+        for side_sign in (0.0, 1.0, -1.0):
+            if not pending:
+                break
+            legs = []
+            vias = []
+            for i in pending:
+                au, bu = a[i] - da[i] * back, b[i] - db[i] * back
+                side = np.cross(bu - au, UP_WORLD)
+                side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0.0, 0.0])
+                e = UP_WORLD if side_sign == 0.0 else side_sign * side
+                via = 0.5 * (au + bu) + e * h
+                dv = da[i] if float(np.dot(da[i], db[i])) > 0 else db[i]
+                vias.append((au, via, bu, dv))
+                legs += [(a[i], au, da[i], da[i]), (au, via, da[i], dv), (via, bu, dv, db[i]), (bu, b[i], db[i], db[i])]
+            ok = _legs_clear(legs, obstacles, probe, options.step_m, 4)
+            for i, good, (au, via, bu, dv) in zip(pending, ok, vias, strict=True):
+                if good:
+                    out[i] = Transit(np.stack([a[i], au, via, bu, b[i]]), np.stack([da[i], da[i], dv, db[i], db[i]]), True)
+            pending = [i for i, good in zip(pending, ok, strict=True) if not good]
+    for i in pending:
+        out[i] = Transit(np.stack([a[i], b[i]]), np.stack([da[i], db[i]]), False)
+    return [t for t in out if t is not None]

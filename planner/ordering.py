@@ -482,10 +482,60 @@ def lowest_point(nodes: Sequence[Node]) -> FloatArray:
     return pts[k]
 
 
+EXACT_MAX_NODES = 9
+"""Up to this many nodes the order is solved exactly (Held-Karp over nodes and directions)."""
+
+
+def _exact(start_m: FloatArray, nodes: Sequence[Node]) -> tuple[list[int], list[bool]]:
+    """The optimal open path over a few nodes: dynamic programming over (visited set, last node, its direction)."""
+    n = len(nodes)
+    ends = [(nd.end_a_m, nd.end_b_m) for nd in nodes]
+
+    def entry(k: int, r: bool) -> FloatArray:
+        return ends[k][1] if r else ends[k][0]
+
+    def exit_(k: int, r: bool) -> FloatArray:
+        return ends[k][0] if r else ends[k][1]
+
+    start = np.asarray(start_m, dtype=np.float64)
+    best: dict[tuple[int, int, bool], tuple[float, tuple[int, int, bool] | None]] = {}
+    for k in range(n):
+        for r in (False, True):
+            best[(1 << k, k, r)] = (float(np.linalg.norm(entry(k, r) - start)), None)
+    for mask in range(1, 1 << n):
+        for k in range(n):
+            for r in (False, True):
+                here = best.get((mask, k, r))
+                if here is None:
+                    continue
+                out = exit_(k, r)
+                for j in range(n):
+                    if mask & (1 << j):
+                        continue
+                    for rj in (False, True):
+                        cost = here[0] + float(np.linalg.norm(entry(j, rj) - out))
+                        key = (mask | (1 << j), j, rj)
+                        if key not in best or cost < best[key][0] - 1e-15:
+                            best[key] = (cost, (mask, k, r))
+    full = (1 << n) - 1
+    last = min(((full, k, r) for k in range(n) for r in (False, True)), key=lambda key: best[key][0])
+    order: list[int] = []
+    rev: list[bool] = []
+    cur: tuple[int, int, bool] | None = last
+    while cur is not None:
+        order.append(cur[1])
+        rev.append(cur[2])
+        cur = best[cur][1]
+    return order[::-1], rev[::-1]
+
+
 def _solve(start_m: FloatArray, nodes: Sequence[Node], time_budget_s: float = 5.0) -> _Tour:
     """Nearest neighbour, then local search alternating with whole-path re-splits while they help."""
     import time
 
+    if len(nodes) <= EXACT_MAX_NODES:
+        order, rev = _exact(start_m, nodes)
+        return _Tour(start_m, order, rev, nodes)
     order, rev = _greedy_edges(start_m, nodes)
     tour = _Tour(start_m, order, rev, nodes)
     deadline = time.perf_counter() + time_budget_s

@@ -23,7 +23,7 @@ from planner.generation import GenerationOptions, PathSegment, filter_reachable,
 from planner.geometry import WorldLayout, build_world
 from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, feature_site, run_site
-from planner.linking import TransitOptions, order_segments, plan_transit, straight_moves_clear
+from planner.linking import Transit, TransitOptions, order_segments, plan_transits
 from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
 from planner.ordering import STRATEGIES, Node, Visit
 from planner.plan import OrderStep, Plan, Segment
@@ -156,15 +156,16 @@ class _Assembler:
             Segment(len(self.segments), component_id, feature_id, topology, kind, v, length, duration, start, stop)
         )
 
-    def transit_to(self, p: FloatArray, d: FloatArray, label: str, straight_clear: bool | None = None) -> None:
-        if not self.pos:
-            return
-        a, da = self.pos[-1], self.dirs[-1]
-        if float(np.linalg.norm(p - a)) < 1e-9 and float(np.dot(d, da)) > 1 - 1e-9:
-            return
-        tr = plan_transit(a, da, p, d, self.obstacles, self.options.generation.probe, self.options.transit, straight_clear)
+    def add_transit(self, tr: Transit, label: str) -> None:
         if not tr.clear:
             self.warnings.append(f"transit {label}: no collision-free move found; the straight move is kept, check it on site")
+        a, da = tr.positions_m[0], tr.pointing[0]
+        if (
+            len(tr.positions_m) == 2
+            and float(np.linalg.norm(tr.positions_m[1] - a)) < 1e-9
+            and float(np.dot(tr.pointing[1], da)) > 1 - 1e-9
+        ):
+            return
         start = len(self.pos)
         length = 0.0
         for q, dq in zip(tr.positions_m[1:], tr.pointing[1:], strict=True):
@@ -246,21 +247,24 @@ def plan_world(
             planned.append((s, design))
         order_steps.append(OrderStep(visit.component_id, segs[0].positions_m[0], segs[-1].positions_m[-1]))
         here = segs[-1].positions_m[-1]
-    # Pass 2: every straight transit checked in one batch; blocked ones find a way round.
+    # Pass 2: every transit planned in batches of collision queries.
     ends = [(planned[i][0], planned[i + 1][0]) for i in range(len(planned) - 1)]
-    clear = straight_moves_clear(
+    transits = plan_transits(
         np.array([x.positions_m[-1] for x, _ in ends]).reshape(-1, 3),
         np.array([x.pointing[-1] for x, _ in ends]).reshape(-1, 3),
         np.array([y.positions_m[0] for _, y in ends]).reshape(-1, 3),
         np.array([y.pointing[0] for _, y in ends]).reshape(-1, 3),
         obstacles,
         options.generation.probe,
-        options.transit.step_m,
+        options.transit,
     )
-    progress(f"link: {len(ends)} transits checked, {int((~clear).sum())} need a way round")
+    blocked = sum(1 for t in transits if not t.clear)
+    progress(
+        f"link: {len(transits)} transits, {sum(1 for t in transits if len(t.positions_m) > 2)} round an obstacle, {blocked} without a clear way"
+    )
     for i, (s, design) in enumerate(planned):
         if i > 0:
-            asm.transit_to(s.positions_m[0], s.pointing[0], f"to {s.component_id}", bool(clear[i - 1]))
+            asm.add_transit(transits[i - 1], f"to {s.component_id}")
         dwell_s = design.dwell_s if np.isfinite(design.dwell_s) else 0.0
         asm.inspect(s, design.v_m_s, design.dwell_pose if dwell_s > 0 else None, dwell_s)
     progress(f"link + speeds: {len(asm.pos)} poses, {len(asm.segments)} segments in {time.perf_counter() - t2:.2f} s")

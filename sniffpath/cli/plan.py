@@ -20,7 +20,15 @@ def add_plan_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--strategy", choices=("nearest", "bottom_up", "manual"), help="visiting order (default: the layout's)")
     p.add_argument("--margin", type=float, default=1.0, help="SM_kons every sealing feature must reach (default 1)")
-    p.add_argument("--standoff-mm", type=float, default=2.0, help="tip to surface gap in the near-surface zone, mm (default 2)")
+    p.add_argument(
+        "--standoff-mm",
+        type=float,
+        default=2.0,
+        help="tip to surface gap of plunging paths and loops in the near-surface zone, mm (default 2)",
+    )
+    p.add_argument(
+        "--straight-standoff-mm", type=float, default=5.0, help="tip to surface gap of straight passes, mm (default 5)"
+    )
     p.add_argument(
         "--probe-length-mm", type=float, default=120.0, help="probe rod length checked for collision, mm (default 120)"
     )
@@ -33,8 +41,9 @@ def plan_options_from(args: argparse.Namespace) -> object:
     from planner.generation import GenerationOptions
     from planner.pipeline import PlanOptions
 
-    if not args.standoff_mm > 0:
-        raise CliError(f"--standoff-mm must be > 0, got {args.standoff_mm}")
+    for name in ("standoff_mm", "straight_standoff_mm"):
+        if not getattr(args, name) > 0:
+            raise CliError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
     if not args.probe_length_mm > 0:
         raise CliError(f"--probe-length-mm must be > 0, got {args.probe_length_mm}")
     return PlanOptions(
@@ -43,7 +52,10 @@ def plan_options_from(args: argparse.Namespace) -> object:
         strategy=args.strategy,
         required_margin=args.margin,
         generation=GenerationOptions(
-            standoff_m=args.standoff_mm / 1000.0, probe=ProbeBody(length_m=args.probe_length_mm / 1000.0), force=args.force
+            standoff_m=args.standoff_mm / 1000.0,
+            straight_standoff_m=args.straight_standoff_mm / 1000.0,
+            probe=ProbeBody(length_m=args.probe_length_mm / 1000.0),
+            force=args.force,
         ),
     )
 

@@ -1,0 +1,144 @@
+"""Stage 2: the visiting order — forced pipe edges, strategies, and quality against exact optima."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.chains import Link, chains
+from planner.ordering import Node, lowest_point, order_bottom_up, order_manual, order_nearest, transit_length_m
+
+
+def random_nodes(rng: np.random.Generator, n: int, pipe_share: float = 0.5) -> list[Node]:
+    nodes = []
+    for i in range(n):
+        a = rng.random(3) * [1.0, 1.0, 0.5]
+        b = a + (rng.normal(size=3) * 0.1 if rng.random() < pipe_share else 0.0)
+        nodes.append(Node(f"c{i}", a, np.asarray(b, dtype=np.float64), index=i))
+    return nodes
+
+
+def brute_force_length(nodes: list[Node], start: np.ndarray) -> float:
+    best = np.inf
+    for perm in itertools.permutations(range(len(nodes))):
+        for flips in itertools.product([False, True], repeat=len(nodes)):
+            here = start
+            total = 0.0
+            for k, r in zip(perm, flips, strict=True):
+                a, b = (nodes[k].end_b_m, nodes[k].end_a_m) if r else (nodes[k].end_a_m, nodes[k].end_b_m)
+                total += float(np.linalg.norm(a - here))
+                here = b
+            best = min(best, total)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_small_instances_reach_the_exact_optimum(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    nodes = random_nodes(rng, 5)
+    start = rng.random(3)
+    visits = order_nearest(nodes, start)
+    assert transit_length_m(visits, start) == pytest.approx(brute_force_length(nodes, start), rel=1e-9, abs=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 60), st.integers(0, 10_000), st.sampled_from(["nearest", "bottom_up", "manual"]))
+def test_every_node_once_and_pipes_keep_their_forced_edge(n: int, seed: int, strategy: str) -> None:
+    nodes = random_nodes(np.random.default_rng(seed), n)
+    fn = {"nearest": order_nearest, "bottom_up": order_bottom_up, "manual": order_manual}[strategy]
+    visits = fn(nodes, None)
+    assert sorted(v.component_id for v in visits) == sorted(nd.component_id for nd in nodes)
+    by_id = {nd.component_id: nd for nd in nodes}
+    for v in visits:
+        nd = by_id[v.component_id]
+        ends = {tuple(nd.end_a_m), tuple(nd.end_b_m)}
+        # Entering at one end means leaving at the other.
+        assert {tuple(v.entry_m), tuple(v.exit_m)} == ends
+
+
+def test_local_search_on_a_grid_gets_near_the_known_optimum() -> None:
+    # A k x k lattice of unit spacing has an optimal open path of k*k - 1 from a corner.
+    k = 12
+    rng = np.random.default_rng(0)
+    pts = [np.array([i, j, 0.0]) for i in range(k) for j in range(k)]
+    order = rng.permutation(len(pts))
+    nodes = [Node(f"c{m}", pts[m], pts[m], index=m) for m in order]
+    length = transit_length_m(order_nearest(nodes, np.zeros(3)), np.zeros(3))
+    assert length <= 1.03 * (k * k - 1)
+
+
+def test_local_search_improves_on_nearest_neighbour() -> None:
+    from planner.ordering import _nearest_neighbour, _Tour
+
+    rng = np.random.default_rng(0)
+    nodes = random_nodes(rng, 400, pipe_share=0.3)
+    start = lowest_point(nodes)
+    order, rev = _nearest_neighbour(start, nodes)
+    nn = _Tour(start, order, rev, nodes).length()
+    assert transit_length_m(order_nearest(nodes, start), start) < 0.95 * nn
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_local_search_is_close_to_exact_on_nine_nodes(seed: int) -> None:
+    from planner.ordering import _exact, _greedy_edges, _improve, _Tour
+
+    rng = np.random.default_rng(100 + seed)
+    nodes = random_nodes(rng, 9)
+    start = rng.random(3)
+    order, rev = _greedy_edges(start, nodes)
+    tour = _Tour(start, order, rev, nodes)
+    _improve(tour)
+    exact = _Tour(start, *_exact(start, nodes), nodes).length()
+    assert exact <= tour.length() + 1e-12
+    assert tour.length() <= 1.1 * exact
+
+
+def test_path_starts_at_the_given_start_or_the_lowest_point() -> None:
+    rng = np.random.default_rng(3)
+    nodes = random_nodes(rng, 30)
+    start = np.array([0.5, 0.5, 2.0])
+    first = order_nearest(nodes, start)[0]
+    here = transit_length_m([first], start)
+    assert here <= min(min(np.linalg.norm(nd.end_a_m - start), np.linalg.norm(nd.end_b_m - start)) for nd in nodes) + 0.5
+    low = lowest_point(nodes)
+    assert low[2] == min(min(nd.end_a_m[2], nd.end_b_m[2]) for nd in nodes)
+
+
+def test_bottom_up_visits_layers_in_order() -> None:
+    rng = np.random.default_rng(5)
+    nodes = random_nodes(rng, 80, pipe_share=0.0)
+    visits = order_bottom_up(nodes, None, layer_m=0.1)
+    z = np.array([v.entry_m[2] for v in visits])
+    layers = np.floor((z - z.min()) / 0.1)
+    assert np.all(np.diff(layers) >= 0)
+
+
+def test_manual_follows_order_hints_then_layout_order() -> None:
+    nodes = [
+        Node("a", np.zeros(3), np.zeros(3), None, 0),
+        Node("b", np.ones(3), np.ones(3) * 2, 2, 1),
+        Node("c", np.ones(3) * 3, np.ones(3) * 3, 1, 2),
+        Node("d", np.ones(3) * 4, np.ones(3) * 4, None, 3),
+    ]
+    visits = order_manual(nodes, np.array([10.0, 10.0, 10.0]))
+    assert [v.component_id for v in visits] == ["c", "b", "a", "d"]
+    # b is entered at the end nearer to c's exit.
+    assert tuple(visits[1].entry_m) == (2.0, 2.0, 2.0)
+
+
+def test_chains_follow_pipes_through_unions_and_stop_at_tees() -> None:
+    # pipe0 - union1 - pipe2 - tee3 (with pipe4 and pipe5 on its other ports)
+    is_fitting = [False, True, False, True, False, False]
+    links = [Link(0, "b", 1, "a"), Link(1, "a", 2, "a"), Link(2, "b", 3, "a"), Link(3, "a", 4, "a"), Link(3, "a", 5, "a")]
+    groups = chains(is_fitting, links)
+    flat = sorted(k for g in groups for k, _ in g)
+    assert flat == list(range(6))
+    as_sets = sorted(sorted(k for k, _ in g) for g in groups)
+    assert [0, 1, 2] in as_sets and [3] in as_sets and [4] in as_sets and [5] in as_sets
+    chain = next(g for g in groups if len(g) == 3)
+    # Walking 0 -> 1 -> 2 enters pipe 2 at its "a" end; walking backwards enters at "b".
+    assert chain in ([(0, False), (1, False), (2, False)], [(2, True), (1, False), (0, True)])
