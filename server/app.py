@@ -16,7 +16,9 @@ from fastapi import APIRouter, FastAPI
 from db.engine import connect
 from server.errors import install_error_handlers
 from server.hardening import install_hardening
-from server.routers import exports, fitting_types, meshes, sealing_features, sensor_profiles
+from server.routers import exports, fitting_types, layouts, meshes, plans, sealing_features, sensor_profiles, simulate
+from server.routers.pages import install_pages
+from server.routers.viewer import install_viewer, stop_viewer
 from sniffpath import __version__
 from sniffpath.settings import Settings, get_settings
 
@@ -26,6 +28,9 @@ API_ROUTERS: tuple[APIRouter, ...] = (
     meshes.router,
     sensor_profiles.router,
     exports.router,
+    layouts.router,
+    plans.router,
+    simulate.router,
 )
 
 
@@ -37,6 +42,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
+        stop_viewer(app)
         database.dispose()
 
     app = FastAPI(
@@ -44,6 +50,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version=__version__,
         description="Feature database and inspection planning for tracer-gas sniffing of hydrogen piping. Lengths in mm.",
         lifespan=lifespan,
+        docs_url=None,  # /docs and /redoc are served with local assets (server.routers.pages)
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.database = database
@@ -53,4 +61,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for router in API_ROUTERS:
         api.include_router(router)
     app.include_router(api)
+    install_pages(app)
+    install_viewer(app)
     return app

@@ -86,7 +86,7 @@ def test_schema_layout_is_a_json_schema_that_describes_the_format() -> None:
 
 
 def test_run_validates_the_demo_layout(tmp_path: Path) -> None:
-    r = run_cli("run", "--data-dir", str(tmp_path / "d"))
+    r = run_cli("run", "--no-serve", "--data-dir", str(tmp_path / "d"))
     assert r.code == 0, r.stderr
     assert "pipe-bend demonstrator" in r.stdout
     assert (tmp_path / "d" / "demo-layout.json").exists()

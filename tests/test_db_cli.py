@@ -116,11 +116,11 @@ def test_an_invalid_import_changes_nothing_and_names_every_problem(
 
 def test_make_run_sets_up_an_empty_data_folder_by_itself(tmp_path: Path) -> None:
     data_dir = tmp_path / "data"
-    first = run_cli("run", "--data-dir", str(data_dir))
+    first = run_cli("run", "--no-serve", "--data-dir", str(data_dir))
     assert first.code == 0, first.stderr
     assert "is valid: 3 pipes, 2 fittings" in first.stdout
     assert "3 fitting types and 2 sensor profiles seeded" in first.stderr
-    second = run_cli("run", "--data-dir", str(data_dir))
+    second = run_cli("run", "--no-serve", "--data-dir", str(data_dir))
     assert second.code == 0 and "0 fitting types and 0 sensor profiles seeded" in second.stderr
     current = run_cli("db", "--database-url", f"sqlite:///{data_dir / 'sniffpath.db'}", "current")
     assert json.loads(current.stdout) == {"current": "r0003", "head": "r0003"}

@@ -1,0 +1,131 @@
+"""``/api/plans``: plan a stored layout, list, get and delete plans, verify them, export them in every format.
+
+``POST /api/plans`` runs :func:`planner.pipeline.plan_layout` on a stored layout
+with the chosen sensor, minimum leak rate and strategy, and stores the plan
+(``sniffpath.plan/1``). ``POST /api/plans/{id}/verify`` simulates the worst-case
+leak ensemble against it and against the straight-only baseline
+(:func:`planner.verify.verify_plan`); plans never change, so the report is kept
+per app. ``GET /api/plans/{id}/exports/{format}`` is the download of
+``POST /api/exports/{format}`` for a stored plan, with the same query options.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Path, Query, Request, Response, status
+
+from db import documents as repo
+from planner.exports import FORMATS
+from planner.layout_io import layout_from_data
+from planner.plan import plan_from_dict, plan_to_dict
+from server.deps import DatabaseDep, PlannerDep
+from server.routers import exports as export_router
+from server.schemas.common import ERROR_RESPONSES, RowId
+from server.schemas.plans import PlanCreate, PlanPublic, PlanSummaryPublic, plan_public, plan_summary
+from web.catalog import catalog_of
+
+router = APIRouter(prefix="/plans", tags=["plans"], responses=ERROR_RESPONSES)
+
+_verify_lock = threading.Lock()
+
+
+@router.post("", status_code=status.HTTP_201_CREATED)
+def create_plan(body: PlanCreate, db: DatabaseDep, _: PlannerDep) -> PlanPublic:
+    """Plan a stored layout and store the plan."""
+    from planner.pipeline import PlanOptions, plan_layout
+
+    stored_layout = repo.get_layout(db, body.layout_id)
+    layout_file = layout_from_data(stored_layout.document, f"layout {body.layout_id}")
+    catalog = catalog_of(db)
+    options = PlanOptions(sensor=body.sensor, min_rate_mln_min=body.min_rate_mln_min, strategy=body.strategy)
+    plan = plan_layout(layout_file, catalog, options)
+    name = body.name or f"{stored_layout.name} — {plan.sensor}, {plan.min_rate_mln_min:g} mln/min"
+    return plan_public(repo.create_plan(db, name, plan_to_dict(plan)))
+
+
+@router.get("")
+def list_plans(db: DatabaseDep) -> list[PlanSummaryPublic]:
+    """All stored plans, oldest first (without their poses)."""
+    return [plan_summary(s) for s in repo.list_plans(db)]
+
+
+@router.get("/{plan_id}")
+def get_plan(plan_id: RowId, db: DatabaseDep) -> PlanPublic:
+    """One stored plan with its ``sniffpath.plan/1`` document."""
+    return plan_public(repo.get_plan(db, plan_id))
+
+
+@router.delete("/{plan_id}", status_code=status.HTTP_204_NO_CONTENT)
+def delete_plan(plan_id: RowId, db: DatabaseDep, request: Request, _: PlannerDep) -> Response:
+    """Delete a stored plan."""
+    repo.delete_plan(db, plan_id)
+    _reports(request).pop(plan_id, None)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+def _reports(request: Request) -> dict[int, dict[str, Any]]:
+    reports: dict[int, dict[str, Any]] | None = getattr(request.app.state, "verification_reports", None)
+    if reports is None:
+        reports = {}
+        request.app.state.verification_reports = reports
+    return reports
+
+
+@router.post("/{plan_id}/verify")
+def verify_plan(plan_id: RowId, db: DatabaseDep, request: Request) -> dict[str, Any]:
+    """Simulate the worst-case leak ensemble against the plan and the straight-only baseline.
+
+    The answer: ``verified``, per sealing feature / pipe run ``worst_sm_kons``,
+    ``worst_direction_deg``, ``detection_probability``, and ``baseline_straight``
+    with the same for the plain straight scan at the plan's speeds.
+    """
+    from planner.verify import verify_plan as verify
+
+    reports = _reports(request)
+    if plan_id in reports:
+        return reports[plan_id]
+    stored = repo.get_plan(db, plan_id)
+    plan = plan_from_dict(stored.document, f"plan {plan_id}")
+    with _verify_lock:  # one verification at a time: it is CPU-bound
+        if plan_id not in reports:
+            reports[plan_id] = verify(plan, catalog_of(db)).to_dict()
+    return reports[plan_id]
+
+
+UrPose = export_router.UrPose
+
+
+@router.get(
+    "/{plan_id}/exports/{format}",
+    summary="Download a stored plan in an export format",
+    response_class=Response,
+    responses={200: {"description": "The exported file", "content": {"application/octet-stream": {}}}},
+)
+def export_plan(
+    plan_id: RowId,
+    fmt: Annotated[str, Path(alias="format", description="one of " + ", ".join(FORMATS))],
+    db: DatabaseDep,
+    frame: Annotated[str, Query(description="'world' or a component id of the plan's layout")] = "world",
+    units: Annotated[Literal["m", "mm"], Query(description="csv only")] = "m",
+    base: UrPose = None,
+    tool_offset: UrPose = None,
+    acceleration: Annotated[float | None, Query(gt=0, description="urscript: movel a, m/s^2")] = None,
+    blend_radius: Annotated[float, Query(ge=0, description="urscript: movel r, m")] = 0.0,
+    part: Annotated[Literal["main", "sidecar"], Query(description="ROS formats: 'sidecar' returns the per-pose speeds")] = "main",
+) -> Response:
+    """The stored plan exported as ``format`` (a ``Content-Disposition: attachment`` download)."""
+    stored = repo.get_plan(db, plan_id)
+    return export_router.export(
+        fmt,
+        stored.document,
+        catalog_of(db),
+        frame=frame,
+        units=units,
+        base=base,
+        tool_offset=tool_offset,
+        acceleration=acceleration,
+        blend_radius=blend_radius,
+        part=part,
+    )

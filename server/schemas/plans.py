@@ -1,0 +1,78 @@
+"""Plan bodies: the options of ``POST /api/plans`` and what ``/api/plans`` answers.
+
+A stored plan's document is the native ``sniffpath.plan/1`` form (metres, wxyz,
+see :func:`planner.plan.plan_to_dict`).
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any
+
+from pydantic import BaseModel, Field
+
+from db.records import StoredDocument
+from planner.layout import FiniteFloat
+from server.schemas.common import MAX_INT, NAME_PATTERN, StrictBody
+
+
+class PlanCreate(StrictBody):
+    """Plan a stored layout: the sensor profile, the minimum leak rate to detect and the visiting order."""
+
+    layout_id: Annotated[int, Field(ge=1, le=MAX_INT, description="A stored layout (GET /api/layouts).")]
+    sensor: Annotated[str, Field(min_length=1, max_length=100, description="A sensor profile name.")] = "XXS-H2"
+    min_rate_mln_min: Annotated[
+        FiniteFloat, Field(gt=0, le=10_000, description="Smallest leak to detect, mln/min forming gas.")
+    ] = 20.0
+    strategy: Annotated[str | None, Field(description="nearest | bottom_up | manual; default: the layout's own strategy.")] = None
+    name: Annotated[str | None, Field(min_length=1, max_length=200, pattern=NAME_PATTERN)] = None
+
+
+class PlanSummaryPublic(BaseModel):
+    """A stored plan without its poses."""
+
+    id: int
+    name: str
+    created_at: datetime
+    layout_name: str
+    sensor: str
+    min_rate_mln_min: float
+    strategy: str
+    poses: int
+    segments: int
+    duration_s: float
+    inspection_length_m: float
+    transit_length_m: float
+    warnings: list[str]
+    fitting_types: list[str]
+
+
+class PlanPublic(PlanSummaryPublic):
+    """A stored plan with its ``sniffpath.plan/1`` document."""
+
+    plan: dict[str, Any]
+
+
+def plan_summary(stored: StoredDocument) -> PlanSummaryPublic:
+    doc = stored.document
+    totals = doc.get("totals") or {}
+    return PlanSummaryPublic(
+        id=stored.id,
+        name=stored.name,
+        created_at=stored.created_at,
+        layout_name=str(doc.get("layout_name", "")),
+        sensor=str(doc.get("sensor", "")),
+        min_rate_mln_min=float(doc.get("min_rate_mln_min", 0.0)),
+        strategy=str(doc.get("strategy", "")),
+        poses=len(doc.get("poses") or []),
+        segments=len(doc.get("segments") or []),
+        duration_s=float(totals.get("duration_s", 0.0)),
+        inspection_length_m=float(totals.get("inspection_length_m", 0.0)),
+        transit_length_m=float(totals.get("transit_length_m", 0.0)),
+        warnings=[str(w) for w in doc.get("warnings") or []],
+        fitting_types=sorted(stored.fitting_types),
+    )
+
+
+def plan_public(stored: StoredDocument) -> PlanPublic:
+    return PlanPublic(**plan_summary(stored).model_dump(), plan=stored.document)
