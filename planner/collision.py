@@ -127,18 +127,34 @@ class ObstacleIndex:
         self.cyl_ids = cyl
 
     def _voxel_key(self, pts: FloatArray) -> np.ndarray:
-        idx = np.floor((pts - self.origin) / self.VOXEL_M).astype(np.int64)
-        inside = np.all((idx >= 0) & (idx < self.dims), axis=1)
-        key = (idx[:, 0] * self.dims[1] + idx[:, 1]) * self.dims[2] + idx[:, 2]
+        """Voxel key ``(N,)`` of each point, -1 outside the grid."""
+        idx = ((pts - self.origin) * (1.0 / self.VOXEL_M)).astype(np.int64)  # truncation = floor inside the grid
+        stride = np.array([self.dims[1] * self.dims[2], self.dims[2], 1], dtype=np.int64)
+        key = idx @ stride
+        inside = (pts >= self.origin).all(axis=1) & (idx < self.dims).all(axis=1)
         return np.where(inside, key, -1)
+
+    BLOCK = 262_144
+    """Points per block: big arrays are cut so temporaries stay small, and blocks run on two threads."""
 
     def clearance_m(self, points_m: FloatArray, limit_m: float | None = None) -> FloatArray:
         """Distance ``(N,)`` from each point to the nearest solid or mounting plane, capped at ``limit_m`` (<= PAD_M).
 
         Negative inside a solid or behind a plane.
         """
-        limit = self.PAD_M if limit_m is None else min(limit_m, self.PAD_M)
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+        if len(pts) <= self.BLOCK:
+            return self._clearance_block(pts, limit_m)
+        from concurrent.futures import ThreadPoolExecutor
+
+        blocks = [pts[i : i + self.BLOCK] for i in range(0, len(pts), self.BLOCK)]
+        # numpy releases the GIL in the heavy kernels, so two threads use both cores.
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            parts = list(pool.map(lambda b: self._clearance_block(b, limit_m), blocks))
+        return np.concatenate(parts)
+
+    def _clearance_block(self, pts: FloatArray, limit_m: float | None) -> FloatArray:
+        limit = self.PAD_M if limit_m is None else min(limit_m, self.PAD_M)
         out = np.full(len(pts), limit)
         for plane in self.planes:
             out = np.minimum(out, plane.signed_distance_m(pts))

@@ -21,40 +21,52 @@ from planner.generation import PathSegment
 from sniffpath.conventions import UP_WORLD, FloatArray
 
 
-def _end_cost(here: FloatArray, seg: PathSegment) -> tuple[float, PathSegment]:
-    """The cheapest way to enter ``seg`` from ``here``: the segment oriented or rotated for it."""
+def _entry(here: FloatArray, seg: PathSegment) -> tuple[float, int, FloatArray]:
+    """Cost of entering ``seg`` from ``here``: (distance, entry pose index, exit point ``(3,)``).
+
+    A loop is entered at its nearest pose and left there after one round; an open
+    segment at its nearer end and left at the other.
+    """
     if seg.closed:
         k = int(np.argmin(np.linalg.norm(seg.positions_m - here, axis=1)))
-        return float(np.linalg.norm(seg.positions_m[k] - here)), seg.rotated(k)
+        return float(np.linalg.norm(seg.positions_m[k] - here)), k, seg.positions_m[k]
     d0 = float(np.linalg.norm(seg.positions_m[0] - here))
     d1 = float(np.linalg.norm(seg.positions_m[-1] - here))
-    return (d0, seg) if d0 <= d1 else (d1, seg.reversed())
+    return (d0, 0, seg.positions_m[-1]) if d0 <= d1 else (d1, len(seg.positions_m) - 1, seg.positions_m[0])
 
 
-def _sequence_cost(here: FloatArray, segs: list[PathSegment]) -> tuple[float, list[PathSegment]]:
+def _sequence_cost(here: FloatArray, segs: list[PathSegment]) -> float:
     total = 0.0
+    for s in segs:
+        c, _, here = _entry(here, s)
+        total += c
+    return total
+
+
+def _oriented(here: FloatArray, segs: list[PathSegment]) -> list[PathSegment]:
     out = []
     for s in segs:
-        c, oriented = _end_cost(here, s)
-        total += c
-        out.append(oriented)
-        here = oriented.positions_m[-1]
-    return total, out
+        _, k, here = _entry(here, s)
+        out.append(s.rotated(k) if s.closed else (s if k == 0 else s.reversed()))
+    return out
 
 
 def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[PathSegment]:
-    """Order and orient a component's segments for the shortest transit from ``entry_m``."""
+    """Order and orient a component's segments for the shortest transit from ``entry_m``.
+
+    Greedy from the entry point, then pairwise swaps while they shorten the transit.
+    """
     if len(segments) <= 1:
-        return [_end_cost(entry_m, s)[1] for s in segments]
+        return _oriented(entry_m, segments)
     remaining = list(segments)
     seq: list[PathSegment] = []
     here = entry_m
     while remaining:
-        costs = [_end_cost(here, s)[0] for s in remaining]
-        k = int(np.argmin(costs))
+        costs = [_entry(here, s) for s in remaining]
+        k = int(np.argmin([c[0] for c in costs]))
+        here = costs[k][2]
         seq.append(remaining.pop(k))
-        here = _end_cost(here if len(seq) == 1 else seq[-2].positions_m[-1], seq[-1])[1].positions_m[-1]
-    best_cost, best = _sequence_cost(entry_m, seq)
+    best_cost = _sequence_cost(entry_m, seq)
     improved = True
     while improved:
         improved = False
@@ -62,11 +74,11 @@ def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[Pat
             for j in range(i + 1, len(seq)):
                 trial = seq[:]
                 trial[i], trial[j] = trial[j], trial[i]
-                cost, oriented = _sequence_cost(entry_m, trial)
+                cost = _sequence_cost(entry_m, trial)
                 if cost < best_cost - 1e-12:
-                    seq, best_cost, best = trial, cost, oriented
+                    seq, best_cost = trial, cost
                     improved = True
-    return best
+    return _oriented(entry_m, seq)
 
 
 @dataclass(frozen=True)

@@ -112,49 +112,28 @@ def sites_of(component_id: str, world: WorldLayout, options: PlanOptions) -> lis
     return [run_site(r, body, options.min_rate_mln_min, options.n_directions) for r in world.runs[component_id]]
 
 
+@dataclass
+class _Run:
+    """Consecutive poses of one segment, before times are known."""
+
+    positions: FloatArray
+    pointing: FloatArray
+    v_m_s: float
+    hold_s: float
+    component_id: str | None
+    feature_id: str | None
+    topology: str | None
+    kind: str
+    feature_of_pose: list[str | None]
+
+
 class _Assembler:
-    """Appends segments and transits into the plan's pose arrays, with times."""
+    """Collects segments and transits in order; :meth:`finish` lays out the pose arrays and times."""
 
-    def __init__(self, obstacles: ObstacleIndex, options: PlanOptions) -> None:
-        self.obstacles = obstacles
+    def __init__(self, options: PlanOptions) -> None:
         self.options = options
-        self.pos: list[FloatArray] = []
-        self.dirs: list[FloatArray] = []
-        self.v: list[float] = []
-        self.t: list[float] = []
-        self.seg: list[int] = []
-        self.comp: list[str | None] = []
-        self.feat: list[str | None] = []
-        self.segments: list[Segment] = []
+        self.runs: list[_Run] = []
         self.warnings: list[str] = []
-
-    def _append(self, p: FloatArray, d: FloatArray, v: float, comp: str | None, feat: str | None, hold_s: float = 0.0) -> float:
-        step = float(np.linalg.norm(p - self.pos[-1])) if self.pos else 0.0
-        dt = step / v if v > 0 else hold_s
-        self.t.append((self.t[-1] if self.t else 0.0) + dt)
-        self.pos.append(p)
-        self.dirs.append(d)
-        self.v.append(v)
-        self.seg.append(len(self.segments))
-        self.comp.append(comp)
-        self.feat.append(feat)
-        return step
-
-    def _close(
-        self,
-        start: int,
-        component_id: str | None,
-        feature_id: str | None,
-        topology: str | None,
-        kind: str,
-        v: float,
-        length: float,
-    ) -> None:
-        stop = len(self.pos)
-        duration = self.t[-1] - (self.t[start - 1] if start > 0 else 0.0) if stop > start else 0.0
-        self.segments.append(
-            Segment(len(self.segments), component_id, feature_id, topology, kind, v, length, duration, start, stop)
-        )
 
     def add_transit(self, tr: Transit, label: str) -> None:
         if not tr.clear:
@@ -166,34 +145,83 @@ class _Assembler:
             and float(np.dot(tr.pointing[1], da)) > 1 - 1e-9
         ):
             return
-        start = len(self.pos)
-        length = 0.0
-        for q, dq in zip(tr.positions_m[1:], tr.pointing[1:], strict=True):
-            length += self._append(q, dq, self.options.transit_speed_m_s, None, None)
-        self._close(start, None, None, None, "transit", self.options.transit_speed_m_s, length)
+        n = len(tr.positions_m) - 1
+        v = self.options.transit_speed_m_s
+        self.runs.append(_Run(tr.positions_m[1:], tr.pointing[1:], v, 0.0, None, None, None, "transit", [None] * n))
 
     def inspect(self, s: PathSegment, v: float, dwell_pose: int | None = None, dwell_s: float = 0.0) -> None:
+        """The segment's poses at speed ``v``; with a dwell, split after ``dwell_pose`` by a hold there."""
         cut = len(s.positions_m) if dwell_pose is None else dwell_pose + 1
         parts = [(0, cut)] + ([] if dwell_pose is None else [(cut, len(s.positions_m))])
         for n_part, (i0, i1) in enumerate(parts):
-            if i1 <= i0:
-                continue
-            start = len(self.pos)
-            length = 0.0
-            for i in range(i0, i1):
-                length += self._append(s.positions_m[i], s.pointing[i], v, s.component_id, s.feature_of_pose[i])
-            self._close(start, s.component_id, s.feature_id, s.topology, s.kind, v, length)
-            if n_part == 0 and dwell_pose is not None:
-                start = len(self.pos)
-                self._append(
-                    s.positions_m[dwell_pose],
-                    s.pointing[dwell_pose],
-                    0.0,
-                    s.component_id,
-                    s.feature_of_pose[dwell_pose],
-                    hold_s=dwell_s,
+            if i1 > i0:
+                self.runs.append(
+                    _Run(
+                        s.positions_m[i0:i1],
+                        s.pointing[i0:i1],
+                        v,
+                        0.0,
+                        s.component_id,
+                        s.feature_id,
+                        s.topology,
+                        s.kind,
+                        s.feature_of_pose[i0:i1],
+                    )
                 )
-                self._close(start, s.component_id, s.feature_id, s.topology, "dwell", 0.0, 0.0)
+            if n_part == 0 and dwell_pose is not None:
+                k = dwell_pose
+                self.runs.append(
+                    _Run(
+                        s.positions_m[k : k + 1],
+                        s.pointing[k : k + 1],
+                        0.0,
+                        dwell_s,
+                        s.component_id,
+                        s.feature_id,
+                        s.topology,
+                        "dwell",
+                        s.feature_of_pose[k : k + 1],
+                    )
+                )
+
+    def finish(
+        self,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, np.ndarray, list[str | None], list[str | None], list[Segment]]:
+        """Positions (N, 3), pointing (N, 3), speeds (N,), times (N,), segment of pose (N,), component and feature ids, segments."""
+        if not self.runs:
+            z = np.zeros((0, 3))
+            return z, z, np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64), [], [], []
+        counts = np.array([len(r.positions) for r in self.runs])
+        pos = np.concatenate([r.positions for r in self.runs])
+        pointing = np.concatenate([r.pointing for r in self.runs])
+        v = np.repeat([r.v_m_s for r in self.runs], counts)
+        hold = np.repeat([r.hold_s for r in self.runs], counts)
+        step = np.r_[0.0, np.linalg.norm(np.diff(pos, axis=0), axis=1)]
+        dt = np.where(v > 0, step / np.where(v > 0, v, 1.0), hold)
+        t = np.cumsum(dt)
+        seg_of_pose = np.repeat(np.arange(len(self.runs)), counts)
+        stops = np.cumsum(counts)
+        starts = stops - counts
+        seg_len = np.add.reduceat(step, starts)
+        seg_dur = np.add.reduceat(dt, starts)
+        segments = [
+            Segment(
+                i,
+                r.component_id,
+                r.feature_id,
+                r.topology,
+                r.kind,
+                r.v_m_s,
+                float(seg_len[i]),
+                float(seg_dur[i]),
+                int(starts[i]),
+                int(stops[i]),
+            )
+            for i, r in enumerate(self.runs)
+        ]
+        comp = [r.component_id for r in self.runs for _ in range(len(r.positions))]
+        feat = [f for r in self.runs for f in r.feature_of_pose]
+        return pos, pointing, v, t, seg_of_pose, comp, feat, segments
 
 
 def plan_world(
@@ -222,7 +250,7 @@ def plan_world(
     progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")
     t2 = time.perf_counter()
     designer = SpeedDesigner(sensor, options.required_margin, options.speed_floor_m_s, options.repetitions, options.seed)
-    asm = _Assembler(obstacles, options)
+    asm = _Assembler(options)
     asm.warnings += gen_warnings
     order_steps: list[OrderStep] = []
     here = visits[0].entry_m if visits else np.zeros(3)
@@ -267,29 +295,27 @@ def plan_world(
             asm.add_transit(transits[i - 1], f"to {s.component_id}")
         dwell_s = design.dwell_s if np.isfinite(design.dwell_s) else 0.0
         asm.inspect(s, design.v_m_s, design.dwell_pose if dwell_s > 0 else None, dwell_s)
-    progress(f"link + speeds: {len(asm.pos)} poses, {len(asm.segments)} segments in {time.perf_counter() - t2:.2f} s")
-    if asm.pos:
-        dirs = np.array(asm.dirs)
-        R = R_world_probe_from_directions(dirs)
-        wxyz = quats_in_one_hemisphere(quat_wxyz_from_matrix(R))
-        positions = np.array(asm.pos)
-    else:
-        wxyz = np.zeros((0, 4))
-        positions = np.zeros((0, 3))
+    positions, pointing, v, t, seg_of_pose, comp, feat, segments = asm.finish()
+    progress(f"link + speeds: {len(positions)} poses, {len(segments)} segments in {time.perf_counter() - t2:.2f} s")
+    wxyz = (
+        quats_in_one_hemisphere(quat_wxyz_from_matrix(R_world_probe_from_directions(pointing)))
+        if len(positions)
+        else np.zeros((0, 4))
+    )
     return Plan(
         layout_name=layout.name,
         sensor=sensor.name,
         min_rate_mln_min=options.min_rate_mln_min,
         strategy=strategy,
         order=order_steps,
-        segments=asm.segments,
+        segments=segments,
         positions_world_m=positions,
         wxyz=wxyz,
-        v_m_s=np.array(asm.v),
-        t_s=np.array(asm.t),
-        segment_of_pose=np.array(asm.seg, dtype=np.int64),
-        component_of_pose=asm.comp,
-        feature_of_pose=asm.feat,
+        v_m_s=v,
+        t_s=t,
+        segment_of_pose=seg_of_pose,
+        component_of_pose=comp,
+        feature_of_pose=feat,
         warnings=list(dict.fromkeys(asm.warnings)),
         layout=layout_data,
     )

@@ -1,0 +1,165 @@
+"""Benchmark: plan (and verify) generated electrolyzer plants of growing size.
+
+Run: ``.venv/bin/python bench/bench_planner.py [--sizes 1000 5000 20000] [--verify 5000] [--lkh 1000]``.
+
+Each size is planned in its own subprocess so its peak memory (max RSS) is its own.
+Prints the stage times the pipeline reports, the end-to-end median of ``--repeat``
+runs, poses, transit length and peak memory; with ``--lkh N`` it compares the
+order's transit length at N fittings with an LKH-3 tour (the optional ``elkai``
+package, not a runtime dependency: ``pip install elkai``); with ``--verify N`` it
+times the verification of that plan. Figures go to stdout; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def _one(n: int, verify: bool) -> dict[str, object]:
+    import resource
+
+    from planner.catalog_file import builtin_catalog
+    from planner.examples import electrolyzer
+    from planner.layout_io import layout_from_data
+    from planner.pipeline import PlanOptions, plan_layout
+
+    stages: list[str] = []
+    layout = layout_from_data(electrolyzer(n, seed=1))
+    t0 = time.perf_counter()
+    plan = plan_layout(layout, builtin_catalog(), PlanOptions(), progress=stages.append)
+    t_plan = time.perf_counter() - t0
+    out: dict[str, object] = {
+        "fittings": n,
+        "components": len(layout.components),
+        "plan_s": round(t_plan, 2),
+        "poses": plan.n_poses,
+        "transit_m": round(plan.totals()["transit_length_m"], 1),
+        "stages": stages,
+    }
+    if verify:
+        from planner.verify import VerifyOptions, verify_plan
+
+        t1 = time.perf_counter()
+        report = verify_plan(plan, builtin_catalog(), VerifyOptions(), progress=stages.append)
+        out["verify_s"] = round(time.perf_counter() - t1, 2)
+        out["verify_sites"] = report.stats.get("sites")
+        out["verify_simulated"] = report.stats.get("simulated")
+    out["max_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+    return out
+
+
+def _lkh_ratio(n: int) -> dict[str, float] | None:
+    try:
+        import elkai  # type: ignore[import-not-found]
+    except ImportError:
+        return None
+    import numpy as np
+
+    from planner.catalog_file import builtin_catalog
+    from planner.examples import electrolyzer
+    from planner.layout_io import layout_from_data
+    from planner.ordering import lowest_point, order_nearest, transit_length_m
+    from planner.pipeline import ordering_nodes, prepare
+
+    _, world = prepare(layout_from_data(electrolyzer(n, seed=1)), builtin_catalog())
+    nodes, links = ordering_nodes(world)
+    start = lowest_point(nodes)
+    t0 = time.perf_counter()
+    ours = transit_length_m(order_nearest(nodes, start, links), start)
+    t_ours = time.perf_counter() - t0
+    # LKH on the same problem: a pipe is two points with a forced edge, an open path
+    # from the start via a dummy node joined only to the start.
+    pts = [start]
+    forced = []
+    for nd in nodes:
+        if np.allclose(nd.end_a_m, nd.end_b_m):
+            pts.append(nd.end_a_m)
+        else:
+            pts += [nd.end_a_m, nd.end_b_m]
+            forced.append((len(pts) - 2, len(pts) - 1))
+    P = np.array(pts)
+    N = len(P) + 1
+    big = 10**6
+    D = np.zeros((N, N), dtype=np.int64)
+    D[: N - 1, : N - 1] = np.round(np.linalg.norm(P[:, None] - P[None], axis=2) * 1e4).astype(np.int64) + big
+    D[N - 1, :] = big
+    D[:, N - 1] = big
+    for a, b in forced:
+        D[a, b] = D[b, a] = 0
+    D[N - 1, 0] = D[0, N - 1] = 0
+    np.fill_diagonal(D, 0)
+    t0 = time.perf_counter()
+    tour = elkai.DistanceMatrix(D.tolist()).solve_tsp(runs=1)
+    t_lkh = time.perf_counter() - t0
+    tour = tour[:-1]
+    i = tour.index(0)
+    tour = tour[i:] + tour[:i]
+    if tour[1] == N - 1:
+        tour = [tour[0], *tour[1:][::-1]]
+    path = tour[:-1]
+    fs = set(forced) | {(b, a) for a, b in forced}
+    lkh = sum(
+        float(np.linalg.norm(P[path[k]] - P[path[k + 1]])) for k in range(len(path) - 1) if (path[k], path[k + 1]) not in fs
+    )
+    return {
+        "fittings": n,
+        "ours_m": round(ours, 3),
+        "lkh_m": round(lkh, 3),
+        "ratio": round(ours / lkh, 4),
+        "ours_s": round(t_ours, 2),
+        "lkh_s": round(t_lkh, 1),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000, 20000])
+    ap.add_argument("--repeat", type=int, default=3, help="runs per size for the median (default 3)")
+    ap.add_argument("--verify", type=int, default=5000, help="also verify the plan of this size (0: never)")
+    ap.add_argument("--lkh", type=int, default=1000, help="compare the order with LKH-3 at this size (0: never)")
+    ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--child-verify", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        print(json.dumps(_one(args.child, args.child_verify)))
+        return 0
+    print("fittings  components  plan median (s)  runs (s)            poses    transit (m)  max RSS (MB)  verify (s)")
+    for n in args.sizes:
+        runs = []
+        last: dict[str, object] = {}
+        for r in range(args.repeat if n <= 5000 else 1):
+            cmd = [sys.executable, __file__, "--child", str(n)] + (["--child-verify"] if n == args.verify and r == 0 else [])
+            res = subprocess.run(cmd, capture_output=True, text=True, check=True)
+            data = json.loads(res.stdout.strip().splitlines()[-1])
+            runs.append(float(data["plan_s"]))  # type: ignore[arg-type]
+            last = data if "verify_s" in data or not last else last
+        med = statistics.median(runs)
+        print(
+            f"{n:>8}  {last['components']:>10}  {med:>15.2f}  {', '.join(f'{x:.2f}' for x in runs):<18}  {last['poses']:>7}  "
+            f"{last['transit_m']:>11}  {last['max_rss_mb']:>12}  {last.get('verify_s', '-'):>10}"
+        )
+        for line in last["stages"]:  # type: ignore[union-attr]
+            print(f"          {line}")
+    if args.lkh:
+        ratio = _lkh_ratio(args.lkh)
+        if ratio is None:
+            print("order vs LKH-3: elkai not installed (pip install elkai) — skipped")
+        else:
+            print(
+                f"order vs LKH-3 at {ratio['fittings']} fittings: ours {ratio['ours_m']} m in {ratio['ours_s']} s, "
+                f"LKH {ratio['lkh_m']} m in {ratio['lkh_s']} s, ratio {ratio['ratio']}"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
