@@ -20,6 +20,7 @@ work, so nothing is written:
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 from collections.abc import Iterator
 from typing import Any
@@ -107,27 +108,29 @@ class BodyLimitMiddleware:
             return
 
         received = 0
-        started = False
+        started = exceeded = False
 
         async def counting_receive() -> Message:
-            nonlocal received
+            nonlocal received, exceeded
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > limit:
+                    exceeded = True
                     raise _TooLargeError
             return message
 
         async def tracking_send(message: Message) -> None:
             nonlocal started
+            if exceeded and not started:
+                return  # the app answers the aborted read (FastAPI: 400); ours is the 413 below
             started = started or message["type"] == "http.response.start"
             await send(message)
 
-        try:
+        with contextlib.suppress(_TooLargeError):
             await self.app(scope, counting_receive, tracking_send)
-        except _TooLargeError:
-            if not started:
-                await refuse(send, 413, too_large, path="body")
+        if exceeded and not started:
+            await refuse(send, 413, too_large, path="body")
 
     async def _json(self, scope: Scope, receive: Receive, send: Send, limit: int, too_large: str) -> None:
         chunks: list[bytes] = []
