@@ -16,7 +16,7 @@ import numpy as np
 
 from simulator.bodies import Cylinder
 from simulator.dynamics import SensorState
-from simulator.ensemble import ensemble_peaks
+from simulator.ensemble import _grids, ensemble_peaks
 from simulator.fields import AnalyticLeakField, MeasuredGridField
 from simulator.leaks import Leak
 from simulator.paper_cases import TUBE_RADIUS_M, X, Z, pipe_body, union_body
@@ -63,7 +63,7 @@ def main() -> None:
     th = np.linspace(0, 2 * np.pi, 150)
     loop = np.c_[np.full_like(th, -0.0246), 0.0052 * np.sin(th), 0.0052 * np.cos(th)]
     tl = np.linspace(0.0, 3.0, len(th))
-    ensemble_peaks(loop, tl, leaks, XXS_H2, 5, seed=0)  # warm the plume cache
+    ensemble_peaks(loop, tl, leaks, XXS_H2, 5, seed=0)  # warm the plume cache and the local grids
     calls = 1250  # x 8 leaks = 10,000 leak passes
     t0 = time.perf_counter()
     for i in range(calls):
@@ -73,17 +73,31 @@ def main() -> None:
 
     # Distinct configurations: new leak objects and a new loop every call (no path reuse);
     # the local plume configuration repeats (one fitting type), as in a plan.
-    def distinct(i: int) -> None:
+    def distinct(i: int, lookup: str, jitter: bool) -> None:
         shift = np.array([0.0, 0.0, 0.001 * i])
         moved = tuple(Cylinder(c.start_m + shift, c.end_m + shift, c.radius_m) for c in body)
         lk = [Leak(lk0.position_world_m + shift, lk0.outflow_world, "gap", 20.0, moved, X, radius_m=3.4e-3) for lk0 in leaks]
-        ensemble_peaks(loop + shift, tl, lk, XXS_H2, 5, seed=i)
+        # jitter: the loop itself differs from call to call in the fitting's frame too (radius and plane)
+        d = np.array([0.0005 * ((i * 7) % 5), 0.0, 0.0]) if jitter else np.zeros(3)
+        r = 1.0 + 0.04 * ((i * 3) % 7) if jitter else 1.0
+        path = np.c_[loop[:, 0], loop[:, 1] * r, loop[:, 2] * r] + d + shift
+        ensemble_peaks(path, tl, lk, XXS_H2, 5, seed=i, lookup=lookup)
 
-    t0 = time.perf_counter()
-    for i in range(calls):
-        distinct(i)
-    td = time.perf_counter() - t0
-    print(f"10,000 leak passes, distinct poses and leak objects: {td:.2f} s")
+    results = {}
+    for lookup in ("direct", "grid"):
+        for jitter in (False, True):
+            _grids.clear()
+            t0 = time.perf_counter()
+            for i in range(calls):
+                distinct(i, lookup, jitter)
+            results[lookup, jitter] = time.perf_counter() - t0
+            what = "local paths differ too" if jitter else "same local path"
+            print(f"10,000 leak passes, distinct poses and leak objects ({what}), {lookup}: {results[lookup, jitter]:.2f} s")
+    for jitter in (False, True):
+        print(
+            f"ratio direct/grid ({'local paths differ' if jitter else 'same local path'}): "
+            f"{results['direct', jitter] / results['grid', jitter]:.1f}"
+        )
     print(f"ratio analytic/grid pass: {ta / tg:.2f}")
 
 

@@ -5,15 +5,18 @@ Fitted to, and only to:
 1. the 10 mm/s rows of paper Table res:eval — mean registered peak AND scatter
    (sigma over repetitions), XXS-H2 cell, 20 mln/min, the setups of
    :mod:`simulator.paper_cases` (:func:`simulator.paper_cases.run_case`);
-2. static-map statements of paper Sec. res:static (DESIGN §4):
-   - the zenith above a horizontal pipe detects (>= 100 ppm, XXS-H2) a 20 mln/min
-     hole for every outflow direction 0/90/180°;
-   - fittings read high (> 100 ppm, XXS-H2) within 1.5–2 cm of the sealing points;
-3. the F_v anchor of paper Sec. rules:model: a scan over the upward hole retains
+2. the static-map statements of paper Sec. res:static, as :mod:`simulator.statics`
+   evaluates them (:data:`simulator.statics.STATEMENTS`), except the mass
+   spectrometer's 0.25 cm stand-off (reported only);
+3. per outflow direction, the vertical probe's zenith pass over the horizontal
+   pipe's hole detects at 10 mm/s (Sec. res:dynamic:orientation);
+4. the F_v anchor of paper Sec. rules:model: a scan over the upward hole retains
    about 70 % / 21 % of the static peak at 20 mm/s (T90 1 s / 8 s).
 
 The mass spectrometer's stand-off (0.25 cm at the sideways 20 mln/min slit) is
-reported, not fitted: it contradicts the still-air diffusion bound (DESIGN §4).
+reported, not fitted: it does not contradict the still-air diffusion bound
+(DESIGN §4 caps the mean, it is no floor at a point), but the model's isotropic
+source cloud cannot be that confined (docs/physics.md).
 The 30 mm/s results are withheld in the paper and are not used here: they are the
 model's predictions. Also written: the mass spectrometer's *effective* T90,
 inferred from the paper's explicit statement (Sec. rules:model) that the model
@@ -35,18 +38,21 @@ from dataclasses import asdict, fields
 import numpy as np
 from scipy.optimize import brentq, least_squares
 
+from rules.margin import sm_kons
 from rules.velocity import REPRESENTATIVE_BASE_M, retained_fraction_profile, retained_fraction_triangle
 from simulator.calibration import CALIBRATION_FILE, FieldParams
+from simulator.ensemble import combined_peaks
 from simulator.fields import AnalyticLeakField
 from simulator.leaks import Leak
-from simulator.paper_cases import PAPER_10_MM_S, TUBE_RADIUS_M, X, Y, Z, pipe_body, run_case, union_body
-from simulator.sensor import ASM_310_STATED, XXS_H2
+from simulator.paper_cases import PAPER_10_MM_S, TUBE_RADIUS_M, X, Z, build_case, pipe_body, run_case
+from simulator.sensor import XXS_H2
+from simulator.statics import STATEMENTS, check_statements
 
 BOUNDS: dict[str, tuple[float, float]] = {
     "sigma0_m": (5e-4, 0.012),
     "spread": (0.02, 0.6),
     "rise_speed_m_s": (0.003, 0.3),
-    "capture_velocity_m_s": (0.02, 2.0),
+    "capture_velocity_m_s": (0.005, 2.0),
     "cling_strength": (0.05, 10.0),
     "cling_length_m": (5e-4, 0.03),
     "jet_length_coeff": (0.02, 5.0),
@@ -57,6 +63,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "intensity_free": (0.01, 1.5),
     "correlation_time_s": (0.1, 20.0),
     "gap_unevenness": (0.01, 0.99),
+    "coanda_froude": (2.0, 200.0),
+    "sample_offset_fraction": (0.05, 4.0),
 }
 FITTED = tuple(BOUNDS)
 START: dict[str, float] = {
@@ -74,6 +82,8 @@ START: dict[str, float] = {
     "intensity_free": 0.13177,
     "correlation_time_s": 3.00163,
     "gap_unevenness": 0.151536,
+    "coanda_froude": 20.0,
+    "sample_offset_fraction": 1.0,
 }
 """Fixed start of the fit: the optimum of a first run from engineering guesses (a thin 1 mm wall layer, 6 mm
 source cloud), with ``wall_layer_spread`` added near zero; a rerun from here reproduces the file."""
@@ -96,6 +106,8 @@ WHAT = {
     "intensity_free": "fluctuation log-amplitude in the free plume",
     "correlation_time_s": "fluctuation correlation time",
     "gap_unevenness": "gap outflow share round the circle ~ 1 + e cos(angle from the dominant direction)",
+    "coanda_froude": "wall attachment: a share 1/(1 + (Fr/coanda_froude)^4) of the outflow leaves along the surface",
+    "sample_offset_fraction": "the probe samples this many capture radii ahead of its tip along its axis",
     "clearance_factor": "the plume centre keeps this many normal widths off a surface",
     "max_path_m": "plume path followed from the orifice",
 }
@@ -117,45 +129,6 @@ def vector_from_params(p: FieldParams) -> np.ndarray:
 def row_stats(params: FieldParams, key: tuple[str, str, str], v_mm_s: float = 10.0) -> tuple[float, float]:
     r = run_case(*key, v_mm_s, repetitions=REPETITIONS, seed=SEED, params=params)
     return r.mean_peak_ppm, r.sigma_ppm
-
-
-def zenith_max_ppm(params: FieldParams, angle_deg: float, rate: float = 20.0) -> float:
-    """Highest XXS-H2 reading over the zenith (1–30 mm above the pipe, ±60 mm) of a hole at ``angle_deg``."""
-    th = math.radians(angle_deg)
-    n = np.array([0.0, math.sin(th), math.cos(th)])
-    leak = Leak(TUBE_RADIUS_M * n, n, "hole", rate, pipe_body(X), X)
-    f = AnalyticLeakField(leak, XXS_H2, params)
-    xs = np.linspace(-0.06, 0.06, 61)
-    hs = np.linspace(0.001, 0.03, 30)
-    pts = np.array([[x, 0.0, TUBE_RADIUS_M + h] for x in xs for h in hs])
-    return float(f.concentration(pts).max())
-
-
-def ms_slit_standoff_m(params: FieldParams) -> float:
-    """Highest stand-off over the zenith where the mass spectrometer still reads 50 ppm (sideways slit, 20 mln/min)."""
-    leak = Leak(TUBE_RADIUS_M * Y, Y, "slit", 20.0, pipe_body(X), X)
-    f = AnalyticLeakField(leak, ASM_310_STATED, params)
-    hs = np.linspace(0.0002, 0.03, 150)
-    xs = np.linspace(-0.015, 0.015, 31)
-    pts = np.array([[x, 0.0, TUBE_RADIUS_M + h] for h in hs for x in xs])
-    hit = f.concentration(pts).reshape(len(hs), len(xs)).max(axis=1) >= ASM_310_STATED.threshold_ppm
-    return float(hs[np.flatnonzero(hit)[-1]]) if hit.any() else 0.0
-
-
-def fitting_reads_high(params: FieldParams) -> float:
-    """Lowest, over directions round the tube transition, of the max XXS reading within 2 cm of the sealing circle."""
-    body = union_body(X)
-    worst = math.inf
-    for ang in (0.0, 90.0, 180.0):
-        th = math.radians(ang)
-        n = np.array([0.0, math.sin(th), math.cos(th)])
-        leak = Leak(-22.6e-3 * X, n, "gap", 14.0, body, X, radius_m=3.4e-3)
-        f = AnalyticLeakField(leak, XXS_H2, params)
-        r = np.linspace(0.008, 0.02, 7)
-        ph = np.linspace(0, 2 * np.pi, 12, endpoint=False)
-        pts = np.array([[-0.0226 - 0.002, rr * math.sin(p), rr * math.cos(p)] for rr in r for p in ph])
-        worst = min(worst, float(f.concentration(pts).max()))
-    return worst
 
 
 def representative_retained(params: FieldParams, t90_s: float, v_m_s: float = 0.02) -> float:
@@ -190,11 +163,29 @@ def residuals(params: FieldParams, verbose: bool = False) -> np.ndarray:
     r8, r1 = representative_retained(params, 8.0), representative_retained(params, 1.0)
     res += [(r8 - 0.21) / 0.05, (r1 - 0.70) / 0.08]
     log.append(f"  representative plume retains {r1:.2f} (T90 1 s) / {r8:.2f} (T90 8 s) at 20 mm/s")
-    zen = [zenith_max_ppm(params, a) for a in (0.0, 90.0, 180.0)]
-    res += [3.0 * max(0.0, math.log(150.0 / max(z, 1e-3))) for z in zen]
-    fr = fitting_reads_high(params)
-    res.append(3.0 * max(0.0, math.log(150.0 / max(fr, 1e-3))))
-    log.append(f"  zenith max {[round(z) for z in zen]} ppm; fitting min high {fr:.0f} ppm")
+    # Per outflow direction, the vertical probe's zenith pass detects at 10 mm/s (Sec. res:dynamic:orientation:
+    # "detected every combination"; only the 10 mm/s passes are used).
+    case = build_case("horizontal_pipe", "straight", "vertical")
+    dirs = []
+    for k, leaks in enumerate(case.leak_sets):
+        pk = combined_peaks(
+            case.positions_world_m, case.times_s(0.01), leaks, XXS_H2, REPETITIONS // 3, SEED + k,
+            probe_axes_world=case.probe_axes_world, params=params,
+        )  # fmt: skip
+        dirs.append(sm_kons(pk, XXS_H2.threshold_ppm))
+    res += [3.0 * max(0.0, math.log(1.3 / max(d, 1e-3))) for d in dirs]
+    log.append(f"  zenith pass SM_kons per direction at 10 mm/s {[round(d, 2) for d in dirs]}")
+    st = {k: v for k, (v, _) in check_statements(params).items()}
+    for g in ("hole", "slit"):
+        res += [3.0 * max(0.0, math.log(150.0 / max(st[f"zenith_{g}_{a}deg_ppm"], 1e-3))) for a in ("0", "90", "180")]
+    res.append(3.0 * max(0.0, math.log(0.004 / max(st["sideways_hole_field_offset_m"], 1e-5))))
+    res.append(3.0 * max(0.0, math.log(150.0 / max(st["vertical_hole_20_far_side_2mm_ppm"], 1e-3))))
+    res.append(3.0 * max(0.0, math.log(max(st["vertical_hole_100_far_side_2mm_ppm"], 1e-3) / 70.0)))
+    res.append(3.0 * max(0.0, math.log(max(st["vertical_hole_100_region_height_m"], 1e-5) / 0.018)))
+    res.append(math.log(max(st["slit_20_radial_spread_m"], 1e-4) / 0.01) / 0.3)
+    res.append(math.log(max(st["slit_100_radial_spread_m"], 1e-4) / 0.0275) / 0.2)
+    res.append(3.0 * max(0.0, math.log(150.0 / max(st["fitting_min_high_ppm"], 1e-3))))
+    log.append("  " + ", ".join(f"{k} {v:.4g}" for k, v in st.items()))
     out = np.array(res)
     if verbose:
         print("\n".join(log) + f"\n  cost {0.5 * float(out @ out):.3f}", file=sys.stderr)
@@ -222,13 +213,16 @@ def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) 
         else:
             src = "fixed: plume followed 16 cm, beyond every detectable region in the static maps"
         entries[f.name] = {"value": v, "what": WHAT.get(f.name, f.name), "source": src}
-    t90_ms = ms_effective_t90_s()
+    t90_ms = float(f"{ms_effective_t90_s():.3g}")  # 3 digits: the value the seed catalogue carries
     data = {
         "format": "sniffpath.calibration/2",
         "fitted_to": [
             "paper Table res:eval, 10 mm/s rows: mean registered peak and sigma (XXS-H2, 20 mln/min)",
-            "paper Sec. res:static: zenith of a horizontal pipe detects every outflow direction",
-            "paper Sec. res:static: fittings read high within 1.5-2 cm of the sealing points",
+            "paper Sec. res:static: the statements of simulator.statics.STATEMENTS (zenith detects every outflow "
+            "direction of hole and slit; sideways field off the top; vertical-pipe hole cloud at 20 and jet at "
+            "100 mln/min; slit radial spread 1 cm -> 2.5-3 cm; fittings high within 2 cm; MS stand-off 0.25 cm)",
+            "paper Sec. res:dynamic:orientation: the vertical probe's zenith pass detects every outflow direction "
+            "(10 mm/s passes only)",
             "paper Sec. rules:model: a straight scan over the upward hole retains ~70 % / ~21 % at 20 mm/s (T90 1 s / 8 s)",
         ],
         "not_fitted_to": "the 30 mm/s rows (withheld; predicted)",
@@ -237,19 +231,25 @@ def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) 
         "seed": SEED,
         "cost": cost,
         "residuals_10_mm_s": rows,
-        "ms_slit_standoff_m": {
-            "value": ms_slit_standoff_m(params),
-            "paper": 0.0025,
-            "weighted": False,
-            "why": "contradicts the still-air diffusion bound of DESIGN §4 (about 3,500 ppm at 1 cm for this leak)",
+        "static_statements": {
+            st.key: {"model": round(v, 5), "target": st.target, "holds": ok, "paper": st.paper}
+            for st, (v, ok) in zip(STATEMENTS, check_statements(params).values(), strict=True)
         },
+        "ms_slit_standoff": (
+            "reported, not weighted. The still-air diffusion bound of DESIGN §4 caps the hemispherical mean; it is no "
+            "floor at a point: a rising plume (Peclet number w L / D about 3 at 1 cm) can leave the zenith of a sideways "
+            "slit almost clean, so 0.25 cm does not contradict it. The model cannot meet it: its raw plume is one "
+            "isotropic source cloud of about 5 mm and the aspiration only widens it, so the mass spectrometer (small "
+            "capture radius) still reads the plume that rises over the zenith several cm up; see docs/physics.md."
+        ),
         "sensors": {
             "ASM-310": {
                 "effective_t90_s": t90_ms,
                 "source": (
                     "inferred, not measured: paper Sec. rules:model states that with T90 < 1 s the model predicts "
                     f"negligible loss up to at least 200 mm/s; read as >= {MS_NEGLIGIBLE_RETAINED:.0%} retained by the "
-                    "representative plume (triangle, base 36.6 mm) at 200 mm/s. The paper's 1 s is an upper bound."
+                    "representative plume (triangle, base 36.6 mm) at 200 mm/s. The paper's 1 s is an upper bound. "
+                    "sniffpath/data/seed_catalog.json seeds this value (3 significant digits)."
                 ),
             }
         },

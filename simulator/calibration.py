@@ -49,6 +49,12 @@ class FieldParams:
     """Correlation time of the fluctuation (AR(1))."""
     max_path_m: float = 0.16
     """Plume path followed from the orifice; beyond it the plume is below any threshold of interest."""
+    coanda_froude: float = 0.0
+    """Wall attachment of the jet: a share ``1 / (1 + (Fr / coanda_froude)^4)`` of each sub-source leaves along the
+    surface without jet momentum (the slow, buoyancy-dominated outflow clings: the cloud-like spread of the hole at
+    20 mln/min), the rest as the jet (directed at 100 mln/min). 0: no attached share."""
+    sample_offset_fraction: float = 1.0
+    """The probe samples this many capture radii ahead of its tip along its axis (never into the body)."""
 
     def with_values(self, **values: float) -> FieldParams:
         return replace(self, **values)

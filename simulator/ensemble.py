@@ -32,10 +32,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rules.margin import sm_kons
-from simulator.bodies import Cylinder
+from simulator.bodies import Cylinder, stack_cylinders
 from simulator.calibration import CALIBRATION, FieldParams
 from simulator.dynamics import register
-from simulator.fields import evaluate_puffs, evaluate_puffs_many
+from simulator.fields import cap_and_intensity, evaluate_puffs, evaluate_puffs_many, puff_sums, sample_points
 from simulator.fluctuation import fluctuate
 from simulator.leaks import Leak
 from simulator.passes import check_pose_sequence, default_tail_s
@@ -52,13 +52,88 @@ _cache: OrderedDict[tuple[object, ...], Puffs] = OrderedDict()
 _PATHS_PER_LEAK = 8
 
 
-class _LeakMemo:
-    """What one leak object remembers: its world-frame puffs and recent tip series (exact reuse)."""
+GRID_SPACING_M = 0.0005
+"""Node spacing of the cached local grid (:class:`LocalGrid`); the thinnest feature (the wall layer seen by the
+XXS-H2 cell) is about 1.5 mm across, so trilinear lookup stays within ~1 % of the direct evaluation."""
+_BRICK = 8
+_OFF = 1 << 20  # brick indices are packed into one int64, 21 bits each
+_GRID_CACHE_SIZE = 512
+_grids: OrderedDict[tuple[object, ...], LocalGrid] = OrderedDict()
 
-    __slots__ = ("paths", "puffs")
 
-    def __init__(self, puffs: Puffs) -> None:
+class LocalGrid:
+    """The field of one local leak configuration on a lazily filled regular grid, read by trilinear lookup.
+
+    Nodes are ``GRID_SPACING_M`` apart in the leak's own frame, in bricks of
+    8 x 8 x 8 cells that are evaluated exactly (:func:`simulator.fields.puff_sums`)
+    the first time a sample point falls in them; the grid holds the uncapped sums,
+    so the sample cap and the body test stay exact per point.
+    """
+
+    def __init__(self, puffs: Puffs, spacing_m: float = GRID_SPACING_M) -> None:
         self.puffs = puffs
+        self.h = float(spacing_m)
+        self.bricks: dict[int, FloatArray] = {}
+        off = np.arange(_BRICK + 1)
+        self._nodes = np.stack(np.meshgrid(off, off, off, indexing="ij"), axis=-1).reshape(-1, 3)
+
+    def _fill(self, keys: list[int], bricks: np.ndarray) -> None:
+        k = bricks
+        nodes = np.asarray(((k[:, None, :] * _BRICK + self._nodes[None]) * self.h).reshape(-1, 3), dtype=np.float64)
+        c, ci = puff_sums(self.puffs, nodes, np.zeros(1, dtype=np.intp))
+        n = _BRICK + 1
+        vals = np.stack([c[0], ci[0]], axis=-1).reshape(len(keys), n, n, n, 2)
+        for j, key in enumerate(keys):
+            self.bricks[key] = vals[j]
+
+    def lookup(self, ps_local: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Uncapped concentration ``(N,)`` and intensity-weighted concentration ``(N,)`` at local sample points ``(N, 3)``."""
+        f = ps_local / self.h
+        cell = np.floor(f).astype(np.int64)
+        t = f - cell
+        brick = np.floor_divide(cell, _BRICK)
+        loc = cell - brick * _BRICK
+        code = ((brick[:, 0] + _OFF) << 42) | ((brick[:, 1] + _OFF) << 21) | (brick[:, 2] + _OFF)
+        uniq, first, inv = np.unique(code, return_index=True, return_inverse=True)
+        keys = uniq.tolist()
+        missing = [j for j, key in enumerate(keys) if key not in self.bricks]
+        if missing:
+            self._fill([keys[j] for j in missing], brick[first[missing]])
+        stack = np.stack([self.bricks[key] for key in keys])  # (K, 9, 9, 9, 2)
+        inv = inv.ravel()
+        out = np.zeros((len(ps_local), 2))
+        for dx in (0, 1):
+            wx = t[:, 0] if dx else 1.0 - t[:, 0]
+            for dy in (0, 1):
+                wy = t[:, 1] if dy else 1.0 - t[:, 1]
+                for dz in (0, 1):
+                    wz = t[:, 2] if dz else 1.0 - t[:, 2]
+                    out += (wx * wy * wz)[:, None] * stack[inv, loc[:, 0] + dx, loc[:, 1] + dy, loc[:, 2] + dz]
+        return out[:, 0], out[:, 1]
+
+
+def _grid_for(key: tuple[object, ...], local: Puffs) -> LocalGrid:
+    g = _grids.get(key)
+    if g is None:
+        g = _grids[key] = LocalGrid(local)
+        if len(_grids) > _GRID_CACHE_SIZE:
+            _grids.popitem(last=False)
+    else:
+        _grids.move_to_end(key)
+    return g
+
+
+class _LeakMemo:
+    """What one leak object remembers: its world-frame puffs, its local configuration and recent tip series (exact reuse)."""
+
+    __slots__ = ("key", "local", "origin", "paths", "puffs", "rotation")
+
+    def __init__(self, puffs: Puffs, key: tuple[object, ...], local: Puffs, rotation: FloatArray, origin: FloatArray) -> None:
+        self.puffs = puffs
+        self.key = key
+        self.local = local
+        self.rotation = rotation
+        self.origin = origin
         self.paths: OrderedDict[tuple[object, ...], tuple[FloatArray, FloatArray]] = OrderedDict()
 
 
@@ -70,7 +145,7 @@ def _memo_for(leak: Leak, sensor: SensorProfile, params: FieldParams) -> _LeakMe
     key = (sensor.aspirated_flow_sccm, params)
     m = per.get(key)
     if m is None:
-        m = per[key] = _LeakMemo(_puffs_uncached(leak, sensor, params))
+        m = per[key] = _LeakMemo(*_puffs_uncached(leak, sensor, params))
     return m
 
 
@@ -78,22 +153,24 @@ def _frame(leak: Leak) -> FloatArray:
     """Rotation ``R_world_leak`` (3, 3): columns axis, radial outflow, their cross product."""
     e1 = leak.axis_world
     e2 = leak.radial_outflow_world
-    if abs(float(np.dot(e1, e2))) > 0.99:
+    if abs(float(e1 @ e2)) > 0.99:
         e2 = any_perpendicular(e1)
-    e2 = e2 - float(np.dot(e2, e1)) * e1
-    e2 /= np.linalg.norm(e2)
-    return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
+    e2 = e2 - float(e2 @ e1) * e1
+    e2 = e2 / math.sqrt(float(e2 @ e2))
+    e3 = np.array([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
+    return np.stack([e1, e2, e3], axis=1)
 
 
-def _crop(cyl: Cylinder, centre: FloatArray) -> Cylinder | None:
-    s = np.asarray(cyl.start_m, dtype=np.float64)
-    e = np.asarray(cyl.end_m, dtype=np.float64)
-    u = cyl.axis
-    t0 = float(np.dot(centre - s, u))
-    lo, hi = max(0.0, t0 - BODY_CROP_M), min(cyl.length_m, t0 + BODY_CROP_M)
-    if hi <= lo:
-        return None
-    return Cylinder(s + lo * u, s + hi * u, cyl.radius_m) if (lo > 0 or hi < cyl.length_m) else Cylinder(s, e, cyl.radius_m)
+def _crop_local(starts: FloatArray, ends: FloatArray) -> tuple[FloatArray, FloatArray, np.ndarray]:
+    """Body cylinders ``(C, 3)`` in the leak's frame (leak at the origin) cropped to ``BODY_CROP_M`` of it; kept ``(C,)``."""
+    ax = ends - starts
+    length = np.sqrt(np.einsum("cj,cj->c", ax, ax))
+    u = ax / length[:, None]
+    t0 = -np.einsum("cj,cj->c", starts, u)
+    lo = np.maximum(0.0, t0 - BODY_CROP_M)
+    hi = np.minimum(length, t0 + BODY_CROP_M)
+    keep = hi > lo
+    return starts + lo[:, None] * u, starts + hi[:, None] * u, keep
 
 
 def puffs_for(leak: Leak, sensor: SensorProfile, params: FieldParams = CALIBRATION) -> Puffs:
@@ -101,34 +178,32 @@ def puffs_for(leak: Leak, sensor: SensorProfile, params: FieldParams = CALIBRATI
     return _memo_for(leak, sensor, params).puffs
 
 
-def _puffs_uncached(leak: Leak, sensor: SensorProfile, params: FieldParams) -> Puffs:
+def _puffs_uncached(
+    leak: Leak, sensor: SensorProfile, params: FieldParams
+) -> tuple[Puffs, tuple[object, ...], Puffs, FloatArray, FloatArray]:
+    """World-frame puffs, the local configuration's key and puffs, the rotation ``R_world_leak`` and the origin."""
     R = _frame(leak)
     o = leak.position_world_m
-
-    def loc(p: ArrayLike) -> FloatArray:
-        return np.asarray((np.asarray(p, dtype=np.float64) - o) @ R, dtype=np.float64)
-
-    body_local = []
-    for c in leak.body:
-        cc = _crop(c, o)
-        if cc is not None:
-            body_local.append(Cylinder(loc(cc.start_m), loc(cc.end_m), cc.radius_m))
+    starts_w, ends_w, radii = stack_cylinders(leak.body)
+    s_loc, e_loc, keep = _crop_local((starts_w - o) @ R, (ends_w - o) @ R) if len(radii) else (starts_w, ends_w, radii > 0)
+    s_loc, e_loc, r_loc = s_loc[keep], e_loc[keep], radii[keep]
     up_local = UP_WORLD @ R
     key: tuple[object, ...] = (
         leak.geometry,
         round(leak.rate_mln_min, 6),
         round(leak.radius_m or 0.0, 6),
         round(leak.slit_length_m, 6),
-        tuple(np.round(leak.outflow_world @ R, 4).tolist()),
-        tuple(np.round(up_local, 4).tolist()),
-        tuple(str(np.round(np.r_[c.start_m, c.end_m, c.radius_m], 5).tolist()) for c in body_local),
+        np.round(leak.outflow_world @ R, 4).tobytes(),
+        np.round(up_local, 4).tobytes(),
+        np.round(np.c_[s_loc, e_loc, r_loc], 5).tobytes(),
         sensor.aspirated_flow_sccm,
         params,
     )
     local = _cache.get(key)
     if local is None:
+        body_local = tuple(Cylinder(s_loc[i], e_loc[i], float(r_loc[i])) for i in range(len(r_loc)))
         leak_local = Leak(
-            np.zeros(3), leak.outflow_world @ R, leak.geometry, leak.rate_mln_min, tuple(body_local), np.array([1.0, 0, 0]),
+            np.zeros(3), leak.outflow_world @ R, leak.geometry, leak.rate_mln_min, body_local, np.array([1.0, 0, 0]),
             leak.radius_m, leak.slit_length_m,
         )  # fmt: skip
         local = build_puffs(leak_local, sensor, params, up_world=up_local)
@@ -137,7 +212,7 @@ def _puffs_uncached(leak: Leak, sensor: SensorProfile, params: FieldParams) -> P
             _cache.popitem(last=False)
     else:
         _cache.move_to_end(key)
-    return replace(
+    world = replace(
         local,
         centres_world_m=local.centres_world_m @ R.T + o,
         local_point_m=local.local_point_m @ R.T + o,
@@ -146,6 +221,7 @@ def _puffs_uncached(leak: Leak, sensor: SensorProfile, params: FieldParams) -> P
         body_starts_m=local.body_starts_m @ R.T + o,
         body_ends_m=local.body_ends_m @ R.T + o,
     )
+    return world, key, local, R, o.copy()
 
 
 def reach_m(leak: Leak, sensor: SensorProfile, params: FieldParams = CALIBRATION) -> float:
@@ -176,6 +252,7 @@ def _tip_series(
     probe_axes_world: ArrayLike | None,
     params: FieldParams,
     tail_s: float | None,
+    lookup: str = "direct",
 ) -> tuple[float, FloatArray, FloatArray]:
     """Time step, mean tip concentration ``(L, T)`` ppm and intensity ``(L, T)`` of each leak."""
     pos, t = check_pose_sequence(positions_world_m, t_s)
@@ -200,7 +277,9 @@ def _tip_series(
     t_grid = t[0] + np.arange(n_t) * dt
     c_all = np.zeros((len(leaks), n_t))
     i_all = np.zeros((len(leaks), n_t))
-    series = _path_series(p_eval, axes_eval, leaks, sensor, params)
+    if lookup not in ("grid", "direct"):
+        raise ValueError(f"lookup: must be 'grid' or 'direct', got {lookup!r}")
+    series = _path_series(p_eval, axes_eval, leaks, sensor, params, lookup)
     for j, (c, inten) in enumerate(series):
         if c is None or inten is None:
             continue
@@ -210,7 +289,12 @@ def _tip_series(
 
 
 def _path_series(
-    p_eval: FloatArray, axes_eval: FloatArray | None, leaks: Sequence[Leak], sensor: SensorProfile, params: FieldParams
+    p_eval: FloatArray,
+    axes_eval: FloatArray | None,
+    leaks: Sequence[Leak],
+    sensor: SensorProfile,
+    params: FieldParams,
+    lookup: str = "direct",
 ) -> list[tuple[FloatArray, FloatArray] | tuple[None, None]]:
     """Tip concentration and intensity ``(M,)`` of each leak along the evaluation points ``(M, 3)``.
 
@@ -218,6 +302,7 @@ def _path_series(
     leak and path; leaks that share their local cylinder are evaluated in one call.
     """
     path_key: tuple[object, ...] = (
+        lookup,
         p_eval.shape,
         hash(p_eval.tobytes()),
         None if axes_eval is None else hash(axes_eval.tobytes()),
@@ -244,7 +329,10 @@ def _path_series(
         near_any = np.logical_or.reduce([m[2] for m in members])
         pts = p_eval[near_any]
         sub_axes = None if axes_eval is None else axes_eval[near_any]
-        if len(members) == 1:
+        if lookup == "grid":
+            ps, sd = sample_points(members[0][1].puffs, pts, sub_axes)  # shared: same body, cylinder and sensor
+            results = [_grid_series(m[1], ps, sd) for m in members]
+        elif len(members) == 1:
             results = [evaluate_puffs(members[0][1].puffs, pts, sub_axes)]
         else:
             results = evaluate_puffs_many([m[1].puffs for m in members], pts, sub_axes)
@@ -260,6 +348,14 @@ def _path_series(
     return out
 
 
+def _grid_series(memo: _LeakMemo, ps_world: FloatArray, sd: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Tip concentration and intensity ``(M,)`` of one leak at world sample points ``(M, 3)`` by trilinear lookup."""
+    local = memo.local
+    c_sum, ci_sum = _grid_for(memo.key, local).lookup((ps_world - memo.origin) @ memo.rotation)
+    c, inten = cap_and_intensity(c_sum[None], ci_sum[None], sd, np.array([[local.cap_ppm]]))
+    return c[0], inten[0]
+
+
 def ensemble_peaks(
     positions_world_m: ArrayLike,
     t_s: ArrayLike,
@@ -272,17 +368,20 @@ def ensemble_peaks(
     probe_axes_world: ArrayLike | None = None,
     params: FieldParams = CALIBRATION,
     tail_s: float | None = None,
+    lookup: str = "grid",
 ) -> FloatArray:
     """Registered peaks ``(L, repetitions)`` ppm of each leak (alone) over one pose sequence.
 
     ``positions_world_m`` (N, 3), ``t_s`` (N,) as in :func:`simulator.passes.simulate_pass`;
     ``dt_s`` defaults to min(tau/20, 0.1 s). Repetitions differ by the seeded plume
     fluctuation only (the mean plume is the same); ``seed`` fixes all of them.
-    ``probe_axes_world`` (N, 3) optional; default surface-normal.
+    ``probe_axes_world`` (N, 3) optional; default surface-normal. ``lookup`` "grid"
+    (default) reads the field from the cached local grid (:class:`LocalGrid`, within
+    ~1 % of the direct evaluation), "direct" evaluates the puffs at every point.
     """
     if repetitions < 1:
         raise ValueError(f"repetitions: must be >= 1, got {repetitions!r}")
-    dt, c_all, i_all = _tip_series(positions_world_m, t_s, leaks, sensor, dt_s, probe_axes_world, params, tail_s)
+    dt, c_all, i_all = _tip_series(positions_world_m, t_s, leaks, sensor, dt_s, probe_axes_world, params, tail_s, lookup)
     rng = np.random.default_rng(seed)
     out = np.zeros((len(leaks), repetitions))
     active = np.flatnonzero(c_all.max(axis=1) > 0) if len(leaks) else np.zeros(0, dtype=int)
@@ -304,11 +403,15 @@ def combined_peaks(
     probe_axes_world: ArrayLike | None = None,
     params: FieldParams = CALIBRATION,
     tail_s: float | None = None,
+    lookup: str = "direct",
 ) -> FloatArray:
-    """Registered peaks ``(repetitions,)`` ppm with all ``leaks`` leaking at once (their fields add)."""
+    """Registered peaks ``(repetitions,)`` ppm with all ``leaks`` leaking at once (their fields add).
+
+    ``lookup`` as in :func:`ensemble_peaks`; the default here is "direct" (the paper cases and the calibration).
+    """
     if repetitions < 1:
         raise ValueError(f"repetitions: must be >= 1, got {repetitions!r}")
-    dt, c_all, i_all = _tip_series(positions_world_m, t_s, leaks, sensor, dt_s, probe_axes_world, params, tail_s)
+    dt, c_all, i_all = _tip_series(positions_world_m, t_s, leaks, sensor, dt_s, probe_axes_world, params, tail_s, lookup)
     c = c_all.sum(axis=0)
     inten = np.where(c > 0, (c_all * i_all).sum(axis=0) / np.maximum(c, 1e-300), 0.0)
     rng = np.random.default_rng(seed)

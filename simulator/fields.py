@@ -117,51 +117,73 @@ def evaluate_puffs_many(
     return [(conc[k], inten[k]) for k in range(len(many))]
 
 
-def _evaluate_segments(
-    puffs: Puffs, pts: FloatArray, probe_axes_world: FloatArray | None, starts: np.ndarray, caps: Sequence[float]
-) -> tuple[FloatArray, FloatArray]:
-    """Concentration and intensity ``(S, N)`` of the puff segments beginning at ``starts`` ``(S,)``, each capped by its leak."""
-    n = len(pts)
-    n_seg = len(starts)
-    conc = np.zeros((n_seg, n))
-    inten = np.zeros((n_seg, n))
-    cap = np.asarray(caps, dtype=np.float64)[:, None]
+def sample_points(puffs: Puffs, pts: FloatArray, probe_axes: FloatArray | None) -> tuple[FloatArray, FloatArray]:
+    """Where the probe samples ``(N, 3)`` for tips ``pts`` ``(N, 3)``, and the tips' signed distance ``(N,)`` to the body.
+
+    The sample point is ``min(offset, stand-off)`` ahead of the tip along the probe
+    axis (``probe_axes`` ``(N, 3)`` unit; None: toward the local component axis).
+    """
     a = puffs.local_axis
-    R = puffs.local_radius_m
-    for lo in range(0, n, _CHUNK):
-        p = pts[lo : lo + _CHUNK]
-        sd = body_signed_distance_m(p, puffs.body_starts_m, puffs.body_ends_m, puffs.body_radii_m)
-        rel = p - puffs.local_point_m
+    sd = body_signed_distance_m(pts, puffs.body_starts_m, puffs.body_ends_m, puffs.body_radii_m)
+    if probe_axes is None:
+        rel = pts - puffs.local_point_m
         radial = rel - (rel @ a)[:, None] * a
         rho = np.linalg.norm(radial, axis=1)
-        if probe_axes_world is None:
-            ax = -radial / np.maximum(rho, 1e-12)[:, None]
-        else:
-            ax = np.asarray(probe_axes_world, dtype=np.float64)[lo : lo + _CHUNK]
-        step = np.clip(np.minimum(puffs.capture_radius_m, sd), 0.0, None)
-        ps = p + step[:, None] * ax
-        rel = ps - puffs.local_point_m
+        ax = -radial / np.maximum(rho, 1e-12)[:, None]
+    else:
+        ax = np.asarray(probe_axes, dtype=np.float64)
+    reach = puffs.capture_radius_m if puffs.sample_offset_m is None else puffs.sample_offset_m
+    step = np.clip(np.minimum(reach, sd), 0.0, None)
+    return pts + step[:, None] * ax, sd
+
+
+def puff_sums(puffs: Puffs, ps: FloatArray, starts: np.ndarray) -> tuple[FloatArray, FloatArray]:
+    """Uncapped concentration ``(S, N)`` and intensity-weighted concentration ``(S, N)`` at sample points ``ps`` ``(N, 3)``.
+
+    ``starts`` ``(S,)`` the first puff of each leak's segment. Distances are taken
+    round the local cylinder (gas does not pass through the pipe).
+    """
+    a = puffs.local_axis
+    R = puffs.local_radius_m
+    c_out = np.zeros((len(starts), len(ps)))
+    ci_out = np.zeros((len(starts), len(ps)))
+    for lo in range(0, len(ps), _CHUNK):
+        q = ps[lo : lo + _CHUNK]
+        rel = q - puffs.local_point_m
         radial = rel - (rel @ a)[:, None] * a
         rho = np.maximum(np.linalg.norm(radial, axis=1), 1e-12)
         if R > 0:
-            expo = 0.5 * np.maximum(_geodesic_d2(ps, radial, rho, puffs, R), 0.0) / puffs.sigma_m[None] ** 2
+            expo = 0.5 * np.maximum(_geodesic_d2(q, radial, rho, puffs, R), 0.0) / puffs.sigma_m[None] ** 2
             if puffs.attached is not None and puffs.sigma_normal_m is not None and puffs.attached.any():
                 k = np.flatnonzero(puffs.attached)
-                expo[:, k] = _wall_layer_exponent(ps, radial, rho, puffs, k)
+                expo[:, k] = _wall_layer_exponent(q, radial, rho, puffs, k)
         else:
             d2 = (
-                np.einsum("nj,nj->n", ps, ps)[:, None]
-                - 2.0 * ps @ puffs.centres_world_m.T
+                np.einsum("nj,nj->n", q, q)[:, None]
+                - 2.0 * q @ puffs.centres_world_m.T
                 + np.einsum("pj,pj->p", puffs.centres_world_m, puffs.centres_world_m)[None]
             )
             expo = 0.5 * np.maximum(d2, 0.0) / puffs.sigma_m[None] ** 2
         g = puffs.amplitude_ppm[None] * np.exp(-expo)
-        c = np.add.reduceat(g, starts, axis=1).T  # (S, n)
-        ci = np.add.reduceat(g * puffs.intensity[None], starts, axis=1).T
-        c = np.where(sd[None] < 0, 0.0, c)
-        inten[:, lo : lo + _CHUNK] = np.where(c > 0, ci / np.maximum(c, 1e-300), 0.0)
-        conc[:, lo : lo + _CHUNK] = c / (1.0 + c / cap)
-    return conc, inten
+        c_out[:, lo : lo + _CHUNK] = np.add.reduceat(g, starts, axis=1).T
+        ci_out[:, lo : lo + _CHUNK] = np.add.reduceat(g * puffs.intensity[None], starts, axis=1).T
+    return c_out, ci_out
+
+
+def cap_and_intensity(c: FloatArray, ci: FloatArray, sd: FloatArray, cap: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Capped concentration and mean intensity from the sums ``(S, N)``; 0 where the tip is inside the body (``sd`` ``(N,)`` < 0)."""
+    c = np.where(sd[None] < 0, 0.0, c)
+    inten = np.where(c > 0, ci / np.maximum(c, 1e-300), 0.0)
+    return c / (1.0 + c / cap), inten
+
+
+def _evaluate_segments(
+    puffs: Puffs, pts: FloatArray, probe_axes_world: FloatArray | None, starts: np.ndarray, caps: Sequence[float]
+) -> tuple[FloatArray, FloatArray]:
+    """Concentration and intensity ``(S, N)`` of the puff segments beginning at ``starts`` ``(S,)``, each capped by its leak."""
+    ps, sd = sample_points(puffs, pts, probe_axes_world)
+    c, ci = puff_sums(puffs, ps, starts)
+    return cap_and_intensity(c, ci, sd, np.asarray(caps, dtype=np.float64)[:, None])
 
 
 def _wall_layer_exponent(ps: FloatArray, radial: FloatArray, rho: FloatArray, puffs: Puffs, k: np.ndarray) -> FloatArray:

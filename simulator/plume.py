@@ -43,6 +43,8 @@ PUFF_SPACING_SIGMAS = 1.6
 SUBSTEPS_PER_PUFF = 4
 GAP_SUBSOURCES = 6
 SLIT_SUBSOURCES = 3
+COANDA_EXPONENT = 4
+"""Steepness of the wall-attached share's fall with the Froude number (buoyancy-dominated -> directed jet)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,8 @@ class Puffs:
     """(P,) width across the wall of wall-attached puffs (incl. aspiration); None: isotropic."""
     attached: np.ndarray | None = None
     """(P,) bool: the puff lies in the wall layer (anisotropic, measured in the local cylinder's coordinates)."""
+    sample_offset_m: float | None = None
+    """How far ahead of the tip, along the probe axis, the probe samples; None: ``capture_radius_m``."""
 
     @property
     def reach_m(self) -> float:
@@ -170,34 +174,43 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     l_jet = max(params.jet_length_coeff * d_noz * fr, 1e-4)
     body_s, body_e, body_r = stack_cylinders(leak.body)
 
-    # Branches: a sub-source whose rise is blocked head-on from below splits in two halves.
+    # Branches: a sub-source whose rise is blocked head-on from below splits in two halves. With wall
+    # attachment (coanda_froude > 0) each branch also sends a share along the surface without jet momentum.
     up = np.asarray(up_world, dtype=np.float64)
-    bias = np.zeros_like(dirs)
-    br_start, br_dir, br_share, br_sig, br_bias = [], [], [], [], []
+    wall_share = 1.0 / (1.0 + (fr / params.coanda_froude) ** COANDA_EXPONENT) if params.coanda_froude > 0 else 0.0
+    br_start, br_dir, br_share, br_sig, br_bias, br_wall = [], [], [], [], [], []
+
+    def add(start: FloatArray, d: FloatArray, sh: float, sg: float, b: FloatArray, tangent: FloatArray) -> None:
+        for wall, frac, direction in ((False, 1.0 - wall_share, d), (True, wall_share, tangent)):
+            if frac > 0.0:
+                br_start.append(start)
+                br_dir.append(direction)
+                br_share.append(sh * frac)
+                br_sig.append(sg)
+                br_bias.append(b)
+                br_wall.append(wall)
+
     for i in range(len(starts)):
         side = np.cross(leak.axis_world, dirs[i])
         side_norm = float(np.linalg.norm(side))
         side = side / side_norm if side_norm > 1e-9 else any_perpendicular(dirs[i])
         up_tan = up - float(np.dot(up, dirs[i])) * dirs[i]
+        up_tan_norm = float(np.linalg.norm(up_tan))
+        tangent = up_tan / up_tan_norm if up_tan_norm > 0.1 else dirs[i]
         blocked_below = float(np.dot(dirs[i], up)) < -0.5 and abs(float(np.dot(up_tan, side))) < 0.1
         if blocked_below:
             for sgn in (1.0, -1.0):
-                br_start.append(starts[i])
-                br_dir.append(dirs[i])
-                br_share.append(0.5 * share[i])
-                br_sig.append(sig_init[i])
-                br_bias.append(sgn * side)
+                add(starts[i], dirs[i], 0.5 * share[i], sig_init[i], sgn * side, sgn * side)
         else:
-            br_start.append(starts[i])
-            br_dir.append(dirs[i])
-            br_share.append(share[i])
-            br_sig.append(sig_init[i])
-            br_bias.append(np.sign(float(np.dot(up_tan, side)) or 1.0) * side)
+            b = np.sign(float(np.dot(up_tan, side)) or 1.0) * side
+            add(starts[i], dirs[i], share[i], sig_init[i], b, tangent)
     x = np.array(br_start, dtype=np.float64)
     d0 = np.array(br_dir, dtype=np.float64)
     shares = np.array(br_share, dtype=np.float64)
     sig_start = np.array(br_sig, dtype=np.float64)
     bias = np.array(br_bias, dtype=np.float64)
+    l_b = np.where(np.array(br_wall), 1e-4, l_jet)  # wall branches carry no jet momentum
+    u_b = np.where(np.array(br_wall), 0.0, u_exit)
     nb = len(x)
 
     # Start just outside the body.
@@ -221,8 +234,8 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
         if np.all(s >= params.max_path_m):
             break
         ds_puff = PUFF_SPACING_SIGMAS * sigma
-        m = np.exp(-s / l_jet)
-        speed = params.rise_speed_m_s + u_exit * m * d_noz / (d_noz + s)
+        m = np.exp(-s / l_b)
+        speed = params.rise_speed_m_s + u_b * m * d_noz / (d_noz + s)
         sd, normal = _nearest_surface(x, body_s, body_e, body_r)
         centres.append(x.copy())
         sigmas.append(sigma.copy())
@@ -232,7 +245,7 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
         # Advance one puff spacing in substeps, bending, clinging and sliding round the body.
         ds = ds_puff / SUBSTEPS_PER_PUFF
         for _ in range(SUBSTEPS_PER_PUFF):
-            m = np.exp(-s / l_jet)
+            m = np.exp(-s / l_b)
             sd, normal = _nearest_surface(x, body_s, body_e, body_r)
             toward = -normal - np.einsum("bj,j->b", -normal, up)[:, None] * up  # across gravity only
             pull = params.cling_strength * (1 - m) * np.exp(-np.maximum(sd, 0.0) / params.cling_length_m)
@@ -268,5 +281,5 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     lp, la, lr = _local_cylinder(leak, ref)
     return Puffs(
         c, sig_eff, amp_ppm, inten, cap, lp, la, lr, r_a, leak.position_world_m.copy(), body_s, body_e, body_r,
-        sig_n_eff, att & (lr > 0),
+        sig_n_eff, att & (lr > 0), params.sample_offset_fraction * r_a,
     )  # fmt: skip

@@ -68,7 +68,31 @@ def test_ensemble_shapes_seeds_and_reach() -> None:
     assert a[0].std() > 0
     assert 0.01 < reach_m(up_hole(), XXS_H2) < 0.5
     assert detection_rate(a, 100.0).shape == (2,)
-    assert combined_peaks(pos, t, leaks, XXS_H2, 8, seed=3) == pytest.approx(a[0], rel=1e-6)
+    assert combined_peaks(pos, t, leaks, XXS_H2, 8, seed=3, lookup="grid") == pytest.approx(a[0], rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        ("vertical_pipe", "straight", "axial"),
+        ("vertical_pipe", "plunging", "axial"),
+        ("horizontal_pipe", "straight", "vertical"),
+        ("horizontal_fitting", "plunging", "vertical"),
+        ("vertical_fitting", "straight", "axial"),
+    ],
+)
+def test_local_grid_lookup_is_within_2_percent_of_the_direct_evaluation(key: tuple[str, str, str]) -> None:
+    """The cached local grid (trilinear, 0.5 mm) against the direct puff sum: registered peaks of the paper cases."""
+    from simulator.paper_cases import build_case
+
+    case = build_case(*key)
+    for leaks in case.leak_sets:
+        for v in (0.01, 0.03):
+            t = case.times_s(v)
+            kw = {"probe_axes_world": case.probe_axes_world}
+            grid = ensemble_peaks(case.positions_world_m, t, leaks, XXS_H2, 4, 1, lookup="grid", **kw)
+            direct = ensemble_peaks(case.positions_world_m, t, leaks, XXS_H2, 4, 1, lookup="direct", **kw)
+            assert grid == pytest.approx(direct, rel=0.02, abs=1.0), (key, v)
 
 
 def test_ensemble_agrees_with_simulate_pass_on_the_mean_plume() -> None:

@@ -49,3 +49,18 @@ def test_bad_profiles_are_refused() -> None:
         sensor_profile("x", -1.0, 1.0, 1.0, 1.0)
     with pytest.raises(ValueError, match="threshold_ppm"):
         sensor_profile("x", 1.0, 1.0, 1.0, 0.0)
+
+
+def test_paper_sensors_equal_the_seed_catalogue() -> None:
+    """One source of truth: the planner and server read the seed catalogue, the simulator uses PAPER_SENSORS."""
+    from planner.catalog_file import seed_catalog_data
+    from simulator.sensor import ASM_310_STATED, PAPER_SENSORS
+
+    seeded = {s["name"]: s for s in seed_catalog_data()["sensor_profiles"]}
+    assert set(seeded) == {s.name for s in PAPER_SENSORS}
+    for s in PAPER_SENSORS:
+        row = seeded[s.name]
+        assert (row["t90_s"], row["delay_s"], row["aspirated_flow_sccm"], row["threshold_ppm"], row["output_unit"]) == (
+            s.t90_s, s.delay_s, s.aspirated_flow_sccm, s.threshold_ppm, s.output_unit,
+        ), s.name  # fmt: skip
+    assert ASM_310.t90_s < ASM_310_STATED.t90_s == 1.0  # the effective value; the paper's 1 s is the stated bound
