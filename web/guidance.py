@@ -105,6 +105,7 @@ class GuidanceSession:
                 viser.uplot.Series(label="threshold", stroke="#dc1e1e", width=1, dash=(6.0, 4.0)),
             ),
             title="Simulated sensor",
+            scales={"x": {"time": False}},
             aspect=1.6,
         )
         with gui.add_folder("Virtual leak"):
@@ -179,7 +180,7 @@ class GuidanceSession:
 
     def _draw(self, p: PreparedPlan) -> None:
         scene = self.client.scene
-        for node in self.nodes.values():
+        for node in reversed(list(self.nodes.values())):  # children (added later) first
             node.remove()
         self.nodes = {}
         with self.client.atomic():

@@ -1,0 +1,210 @@
+"""Browser tests: Debian's chromium driven by Playwright against a real uvicorn server on a loopback port.
+
+Upload an example layout, plan, verify, download an export; open the viewer, step
+forward, see the simulated reading rise when the probe passes a virtual leak; edit a
+fitting type. Screenshots of the main pages go to ``test-artifacts/`` (gitignored).
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from db.engine import connect, sqlite_url
+from db.migrate import upgrade
+from db.seed import seed
+from tests.conftest import EXAMPLES, ROOT
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARTIFACTS = ROOT / "test-artifacts"
+TOKEN = "browser-test-editor-token-0123456789"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """A real uvicorn server on a free loopback port, on a fresh seeded SQLite database."""
+    import uvicorn
+
+    from server.app import create_app
+    from sniffpath.settings import get_settings
+
+    url = sqlite_url(tmp_path_factory.mktemp("web") / "sniffpath.db")
+    upgrade(url)
+    db = connect(url)
+    seed(db)
+    db.dispose()
+    app = create_app(get_settings(database_url=url, api_tokens=f"{TOKEN}:editor"))
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    uv = uvicorn.Server(uvicorn.Config(app, log_level="warning", ws="websockets-sansio"))
+    thread = threading.Thread(target=uv.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    base = f"http://127.0.0.1:{port}"
+    for _ in range(100):
+        try:
+            urllib.request.urlopen(base + "/api/sensor-profiles", timeout=1)
+            break
+        except OSError:
+            time.sleep(0.1)
+    yield base
+    uv.should_exit = True
+    thread.join(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    if not CHROMIUM.exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser: Any) -> Iterator[Any]:
+    context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    pg = context.new_page()
+    pg.set_default_timeout(30_000)
+    yield pg
+    context.close()
+
+
+def shot(page: Any, name: str, full_page: bool = True) -> Path:
+    ARTIFACTS.mkdir(exist_ok=True)
+    path = ARTIFACTS / f"{name}.png"
+    page.screenshot(path=str(path), full_page=full_page)
+    return path
+
+
+def gui_input(page: Any, label: str) -> Any:
+    """The text box of the viser GUI row labelled ``label``."""
+    return page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[.//input[@type='text']][1]//input[@type='text']"
+    ).first
+
+
+def api(base: str, method: str, path: str, body: Any = None) -> Any:
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(base + path, data=data, method=method)
+    req.add_header("Authorization", f"Bearer {TOKEN}")
+    if data is not None:
+        req.add_header("Content-Type", "application/json")
+    with urllib.request.urlopen(req, timeout=240) as r:
+        return json.loads(r.read() or b"null")
+
+
+def test_upload_plan_verify_and_download_an_export(server: str, page: Any, tmp_path: Path) -> None:
+    page.goto(f"{server}/#token={TOKEN}")
+    # A bad layout: the problem is shown with its field path.
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "format: sniffpath.layout/1\nname: bad\ncomponents:\n  - id: p\n    type: pipe\n    outer_diameter: 6\n    axis: [[0, 0, 0]]\n"
+    )
+    page.set_input_files("#file", str(bad))
+    page.locator("#upload-errors code", has_text="components[0].axis").wait_for()
+    assert "needs at least 2 points" in page.locator("#upload-errors").inner_text()
+
+    page.set_input_files("#file", str(EXAMPLES / "paper-bend.yaml"))
+    page.get_by_text("Stored “paper validation case 2: pipe-bend demonstrator”").wait_for()
+    page.select_option("#sensor", "ASM-310")
+    page.fill("#rate", "20")
+    page.click("#plan-button")
+    page.get_by_text("Planned #").wait_for(timeout=180_000)
+    assert page.locator("#plans tbody tr").count() == 1
+
+    page.click("#plans tbody tr >> nth=0 >> button.verify")
+    page.locator("#verdict-plan").wait_for(timeout=120_000)
+    assert page.locator("#verdict-plan").inner_text() in ("VERIFIED", "NOT VERIFIED")
+    assert page.locator("#verdict-baseline").count() == 1
+    assert page.locator("#features tbody tr").count() >= 4 + 3  # four sealing circles per union, one row per pipe run at least
+    page.wait_for_timeout(300)
+    shot(page, "plan-page")
+
+    page.select_option("#export-format", "csv")
+    with page.expect_download() as info:
+        page.click("#export-link")
+    download = info.value
+    assert download.suggested_filename == "paper-validation-case-2-pipe-bend-demonstrator.csv"
+    saved = tmp_path / download.suggested_filename
+    download.save_as(str(saved))
+    assert saved.read_text().startswith("index,time_s,x_m,y_m,z_m,qx,qy,qz,qw")
+
+
+def test_viewer_steps_and_the_reading_rises_past_a_virtual_leak(server: str, page: Any) -> None:
+    layouts = [x for x in api(server, "GET", "/api/layouts") if x["name"].startswith("paper validation case 2")]
+    if not layouts:
+        layout_id = api(server, "POST", "/api/layouts", json.loads((EXAMPLES / "paper-bend.json").read_text()))["id"]
+    else:
+        layout_id = layouts[0]["id"]
+    plan = api(server, "POST", "/api/plans", {"layout_id": layout_id, "sensor": "ASM-310"})
+    poses = plan["plan"]["poses"]
+    at_union = next(i for i, p in enumerate(poses) if p["component_id"] == "union_low")
+
+    page.goto(f"{server}/viewer/?plan={plan['id']}")
+    page.get_by_text(f"Pose 1 of {len(poses)}").wait_for(timeout=60_000)
+    page.get_by_role("button", name="Next").click()
+    page.get_by_text(f"Pose 2 of {len(poses)}").wait_for()
+    page.keyboard.press("ArrowRight")  # the hotkey steps too
+    page.get_by_text(f"Pose 3 of {len(poses)}").wait_for()
+
+    # Jump to the union, put a 50 mln/min leak at its nearest sealing circle: the reading rises after the delay.
+    pose_box = gui_input(page, "Pose")
+    pose_box.fill(str(at_union))
+    pose_box.press("Enter")
+    page.get_by_text(f"Pose {at_union + 1} of").wait_for()
+    page.get_by_text("Component: union_low").wait_for()
+    rate = gui_input(page, "Rate (mln/min)")
+    rate.fill("50")
+    rate.press("Enter")
+    page.get_by_role("button", name="Place leak").click()
+    page.get_by_text("Leak: gap 50 mln/min at union_low").wait_for()
+    page.get_by_text("DETECTED", exact=True).wait_for(timeout=30_000)
+    reading = page.get_by_text("Reading:").inner_text()
+    assert float(reading.split("Reading:")[1].split("ppm")[0]) >= 50.0
+    page.wait_for_timeout(500)
+    shot(page, "viewer", full_page=False)
+
+    page.get_by_role("button", name="Remove leak").click()
+    page.get_by_text("Leak: none").wait_for()
+
+
+def test_edit_a_fitting_type(server: str, page: Any) -> None:
+    page.goto(f"{server}/editor#token={TOKEN}")
+    page.locator("#types li", has_text="HyLok CUA-4-STEL").click()
+    page.locator("#features tr").nth(3).wait_for()
+    assert page.locator("#features tr").count() == 4
+    page.fill("#f-notes", "edited in the browser test")
+    page.locator("#features tr").nth(0).locator(".f-radius").fill("3.5")
+    page.click("#save")
+    page.get_by_text("Saved “HyLok CUA-4-STEL” (version 2).").wait_for()
+    shot(page, "editor-page")
+    stored = next(t for t in api(server, "GET", "/api/fitting-types") if t["name"] == "HyLok CUA-4-STEL")
+    full = api(server, "GET", f"/api/fitting-types/{stored['id']}")
+    assert full["notes"] == "edited in the browser test" and full["version"] == 2
+    assert full["sealing_features"][0]["params"]["radius"] == pytest.approx(3.5)
+    # A bad edit is refused with the field path, and nothing changes.
+    page.locator("#features tr").nth(0).locator(".f-radius").fill("0")
+    page.click("#save")
+    page.locator("#errors code", has_text="sealing_features[0].params.radius").wait_for()
+    assert api(server, "GET", f"/api/fitting-types/{stored['id']}")["version"] == 2
