@@ -27,7 +27,7 @@ from planner.collision import ObstacleIndex, ProbeBody, rod_samples
 from planner.errors import InputError, Problem
 from planner.geometry import PipeRun, WorldFeature, WorldLayout, classify_direction
 from planner.model import ComponentSpec, FittingSpec, PipeSpec
-from rules.path_shapes import plunging_line, plunging_loop, straight_line
+from rules.path_shapes import PLUNGING_WAVELENGTH_M, plunge_depth_m, plunging_loop, straight_line
 from rules.table import TOPOLOGY_RULES
 from simulator.bodies import Cylinder, signed_distance_rowwise, stack_cylinders
 from sniffpath.conventions import UP_WORLD, FloatArray, any_perpendicular
@@ -183,12 +183,54 @@ def _open_side(
     return np.asarray(sides[int(np.argmax(score))], dtype=np.float64)
 
 
+def plunging_along(points_m: FloatArray, side_hint: FloatArray, near_m: float, spacing_m: float) -> tuple[FloatArray, FloatArray]:
+    """The plunging path beside a centre line that may bend (``points_m`` ``(K, 3)``).
+
+    The same shape as :func:`rules.path_shapes.plunging_line` — the tip dips to
+    ``near_m`` from the axis every wavelength and backs off by the depth between, the
+    path about 13 % longer than the line — with the working side carried along the
+    curve: ``side_hint`` projected normal to the local tangent.
+    """
+    seg = np.diff(points_m, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    cum = np.r_[0.0, np.cumsum(seg_len)]
+    length = float(cum[-1])
+    periods = max(1, round(length / PLUNGING_WAVELENGTH_M))
+    lam = length / periods
+    depth = plunge_depth_m(PLUNGING_WAVELENGTH_M) * lam / PLUNGING_WAVELENGTH_M
+    n = max(2, int(np.ceil(length * 1.13 / spacing_m)) + 1)
+    s = np.linspace(0.0, length, n)
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    tangent = seg[k] / seg_len[k][:, None]
+    axis_pts = points_m[k] + tangent * (s - cum[k])[:, None]
+    side = side_hint[None, :] - (tangent @ side_hint)[:, None] * tangent
+    norm = np.linalg.norm(side, axis=1, keepdims=True)
+    fallback = np.array([any_perpendicular(t) for t in tangent[(norm[:, 0] < 1e-6)]]) if np.any(norm < 1e-6) else None
+    if fallback is not None:
+        side[norm[:, 0] < 1e-6] = fallback
+        norm = np.linalg.norm(side, axis=1, keepdims=True)
+    side /= norm
+    d = near_m + 0.5 * depth * (1.0 - np.cos(2 * np.pi * s / lam))
+    return axis_pts + d[:, None] * side, -side
+
+
 def pipe_segments(
     pipe: PipeSpec, runs: list[PipeRun], obstacles: ObstacleIndex, options: GenerationOptions
 ) -> tuple[list[PathSegment], list[str]]:
+    """One segment per run: straight along the top zenith, or plunging beside the axis (bends as one curve)."""
     segs: list[PathSegment] = []
     warnings: list[str] = []
     access = None if pipe.attributes.access_direction is None else np.asarray(pipe.attributes.access_direction)
+    # One working side for the whole pipe, so its plunging runs and bends join up: the
+    # most open side of its first vertical run, else the top.
+    vertical = [r for r in runs if r.orientation == "vertical"]
+    if vertical:
+        v = vertical[0].points_world_m
+        side_of_pipe = _open_side(
+            v, (v[-1] - v[0]) / np.linalg.norm(v[-1] - v[0]), obstacles, options, vertical[0].radius_m, access
+        )
+    else:
+        side_of_pipe = UP_WORLD if access is None else access
     for run in runs:
         topology = _topology_of_run(run)
         where = f" run {run.index}" if len(runs) > 1 else ""
@@ -196,32 +238,19 @@ def pipe_segments(
         if warn:
             warnings.append(warn)
         pts = run.points_world_m
-        near = run.radius_m + options.standoff_m
-        above = run.radius_m + options.straight_standoff_m
-        for k in range(len(pts) - 1):
-            a, b = pts[k], pts[k + 1]
-            tangent = (b - a) / np.linalg.norm(b - a)
-            if path == "straight":
-                top = UP_WORLD - np.dot(UP_WORLD, tangent) * tangent
-                if np.linalg.norm(top) < 1e-6:  # a straight line up a vertical pipe: along the open side
-                    top = _open_side(pts, tangent, obstacles, options, run.radius_m, access)
-                top /= np.linalg.norm(top)
-                pos, pointing = straight_line(a + top * above, b + top * above, -top, options.straight_spacing_m)
-                kind = "straight"
-            else:
-                side = UP_WORLD - np.dot(UP_WORLD, tangent) * tangent
-                if topology == "vertical_pipe" or np.linalg.norm(side) < 1e-6:
-                    side = _open_side(pts, tangent, obstacles, options, run.radius_m, access)
-                pos, pointing = plunging_line(a, b, side, near, options.curved_spacing_m)
-                kind = "plunging"
-            if segs and segs[-1].topology == topology and segs[-1].kind == kind:
-                # Consecutive pieces of one bend continue the same segment.
-                last = segs[-1]
-                last.positions_m = np.concatenate([last.positions_m, pos[1:]])
-                last.pointing = np.concatenate([last.pointing, pointing[1:]])
-                last.feature_of_pose += [None] * (len(pos) - 1)
-                continue
-            segs.append(PathSegment(pipe.id, None, topology, kind, pos, pointing, [None] * len(pos)))
+        tangent = (pts[-1] - pts[0]) / np.linalg.norm(pts[-1] - pts[0])
+        if path == "straight":
+            top = UP_WORLD - np.dot(UP_WORLD, tangent) * tangent
+            if np.linalg.norm(top) < 1e-6:  # a forced straight line up a vertical pipe: along the open side
+                top = _open_side(pts, tangent, obstacles, options, run.radius_m, access)
+            top /= np.linalg.norm(top)
+            above = run.radius_m + options.straight_standoff_m
+            pos, pointing = straight_line(pts[0] + top * above, pts[-1] + top * above, -top, options.straight_spacing_m)
+            kind = "straight"
+        else:
+            pos, pointing = plunging_along(pts, side_of_pipe, run.radius_m + options.standoff_m, options.curved_spacing_m)
+            kind = "plunging"
+        segs.append(PathSegment(pipe.id, f"run{run.index}", topology, kind, pos, pointing, [None] * len(pos)))
     return segs, warnings
 
 
@@ -482,5 +511,6 @@ def filter_reachable(
         for seg in raw[c.id]:
             wanted = {seg.feature_id} if seg.feature_id else {f for f in seg.feature_of_pose if f}
             for fid in sorted(wanted - covered):
-                paths.warnings.append(f"{c.id}: sealing feature {fid} cannot be reached; it is not inspected")
+                what = f"run {fid[3:]}" if isinstance(c, PipeSpec) else f"sealing feature {fid}"
+                paths.warnings.append(f"{c.id}: {what} cannot be reached; it is not inspected")
     return out

@@ -118,7 +118,14 @@ class SpeedDesigner:
             if len(pos) < 2:
                 return 0.0
             peaks = ensemble_peaks(
-                pos, _timed(pos, v), list(site.leaks), self.sensor, self.repetitions, self.seed, probe_axes_world=axes
+                pos,
+                _timed(pos, v),
+                list(site.leaks),
+                self.sensor,
+                self.repetitions,
+                self.seed,
+                probe_axes_world=axes,
+                lookup="direct",
             )
             conservative = peaks.mean(axis=1) - self.k_sigma * peaks.std(axis=1, ddof=1 if peaks.shape[1] > 1 else 0)
             return float(conservative.min())

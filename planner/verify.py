@@ -34,9 +34,15 @@ from planner.leak_ensemble import Site
 from planner.pipeline import PlanOptions, plan_world, prepare, sensor_from, sites_of, straight_only
 from planner.plan import Plan
 from rules.margin import sm_kons
-from simulator.ensemble import detection_rate, ensemble_peaks, reach_m
+from simulator.ensemble import detection_rate, ensemble_peaks
 from simulator.sensor import SensorProfile
 from sniffpath.conventions import PROBE_AXIS_PROBE, FloatArray, matrix_from_quat_wxyz
+
+LEAVE_M = 10.0
+"""How far the probe is taken after a component's last pose: out of every field (they reach ~0.2 m)."""
+
+LOOKUP = "direct"
+"""Field evaluation for verification; measured here the direct puff sums beat the lazily filled grid on sparse paths."""
 
 
 @dataclass(frozen=True)
@@ -115,24 +121,32 @@ class _SiteEvaluator:
         self.lookups = 0
 
     def evaluate(self, site: Site, positions: FloatArray, t_s: FloatArray, axes: FloatArray) -> FeatureResult:
+        """Simulate the site's ensemble over the given poses (the component's own inspection, in order).
+
+        After the last pose the probe is taken out of the field at once, so the
+        sensor finishes registering on clean air: what the inspection of this
+        component itself registers, and nothing a later pass might add.
+        """
         self.lookups += 1
-        if len(positions) == 0:
+        if len(positions) < 2:
             return self._result(site, (0.0, 0, 0.0))
-        reach = reach_m(site.leaks[0], self.sensor)
-        near = np.linalg.norm(positions - site.centre_world_m, axis=1) < reach
-        if not near.any():
-            return self._result(site, (0.0, 0, 0.0))
-        lo = int(np.argmax(near))
-        hi = len(near) - int(np.argmax(near[::-1]))
-        # One pose either side so the simulator sees the probe enter and leave the field.
-        lo, hi = max(0, lo - 1), min(len(near), hi + 1)
-        pos, t, ax = positions[lo:hi], t_s[lo:hi] - t_s[lo], axes[lo:hi]
+        leave = positions[-1] + np.array([0.0, 0.0, LEAVE_M])
+        pos = np.vstack([positions, leave])
+        t = np.r_[t_s - t_s[0], t_s[-1] - t_s[0] + 1e-3]
+        ax = np.vstack([axes, axes[-1:]])
         key = self._key(site, pos, t, ax)
         hit = self.cache.get(key)
         if hit is None:
             self.simulated += 1
             peaks = ensemble_peaks(
-                pos, t, list(site.leaks), self.sensor, self.options.repetitions, self.options.seed, probe_axes_world=ax
+                pos,
+                t,
+                list(site.leaks),
+                self.sensor,
+                self.options.repetitions,
+                self.options.seed,
+                probe_axes_world=ax,
+                lookup=LOOKUP,
             )
             margins = np.array([sm_kons(row, self.sensor.threshold_ppm, self.options.k_sigma) for row in peaks])
             worst = int(np.argmin(margins))
@@ -182,10 +196,36 @@ def _probe_axes(plan: Plan) -> FloatArray:
     return np.asarray(R @ PROBE_AXIS_PROBE, dtype=np.float64)
 
 
-def _verdict(plan: Plan, sites: list[Site], evaluator: _SiteEvaluator, required: float) -> Verdict:
+def _inspection_ranges(plan: Plan) -> dict[tuple[str, str | None], tuple[int, int]]:
+    """Pose range ``[start, stop)`` of each component's inspection, and of each pipe run's segment.
+
+    A fitting's range runs from its first to its last inspection pose, transits
+    between its own loops included; a pipe run's range is its own segment(s).
+    """
+    ranges: dict[tuple[str, str | None], tuple[int, int]] = {}
+
+    def widen(key: tuple[str, str | None], a: int, b: int) -> None:
+        lo, hi = ranges.get(key, (a, b))
+        ranges[key] = (min(lo, a), max(hi, b))
+
+    for s in plan.segments:
+        if s.component_id is None or s.pose_stop <= s.pose_start:
+            continue
+        widen((s.component_id, None), s.pose_start, s.pose_stop)
+        if s.feature_id is not None:
+            widen((s.component_id, s.feature_id), s.pose_start, s.pose_stop)
+    return ranges
+
+
+def _verdict(plan: Plan, sites: list[Site], pipes: set[str], evaluator: _SiteEvaluator, required: float) -> Verdict:
+    """Each site is credited with what its own component's inspection registers (conservative, and cacheable)."""
     axes = _probe_axes(plan)
-    # A site is credited with what the whole trajectory registers near it, transits included.
-    results = [evaluator.evaluate(site, plan.positions_world_m, plan.t_s, axes) for site in sites]
+    ranges = _inspection_ranges(plan)
+    results = []
+    for site in sites:
+        key = (site.component_id, site.feature_id) if site.component_id in pipes else (site.component_id, None)
+        lo, hi = ranges.get(key, (0, 0))
+        results.append(evaluator.evaluate(site, plan.positions_world_m[lo:hi], plan.t_s[lo:hi], axes[lo:hi]))
     return Verdict(all(r.worst_sm_kons >= required for r in results), results)
 
 
@@ -210,7 +250,8 @@ def verify_plan(
     t0 = time.perf_counter()
     sites = [s for c in layout.components for s in sites_of(c.id, world, plan_options)]
     evaluator = _SiteEvaluator(sensor, options)
-    verdict = _verdict(plan, sites, evaluator, options.required_margin)
+    pipes = {p.id for p in layout.pipes}
+    verdict = _verdict(plan, sites, pipes, evaluator, options.required_margin)
     t1 = time.perf_counter()
     progress(f"verify: {len(sites)} sites, {evaluator.simulated} distinct configurations simulated in {t1 - t0:.1f} s")
     baseline = None
@@ -219,7 +260,7 @@ def verify_plan(
         b_layout, b_world = prepare(straight, catalog)
         b_plan = plan_world(b_layout, b_world, catalog, plan_options)
         _match_speeds(b_plan, plan)
-        baseline = _verdict(b_plan, sites, evaluator, options.required_margin)
+        baseline = _verdict(b_plan, sites, pipes, evaluator, options.required_margin)
         progress(f"baseline straight scan: simulated in {time.perf_counter() - t1:.1f} s")
     return VerificationReport(
         plan=verdict,

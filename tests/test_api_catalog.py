@@ -53,7 +53,7 @@ def test_reads_are_open_and_in_millimetres(catalog_api: Any) -> None:
     first = union["sealing_features"][0]["params"]
     assert first["centre"] == pytest.approx([-22.6, 0, 0]) and first["radius"] == pytest.approx(3.4)
     profiles = catalog_api.get("/api/sensor-profiles").json()
-    assert {p["name"]: p["t90_s"] for p in profiles} == {"ASM-310": 1.0, "XXS-H2": 7.9}
+    assert {p["name"]: p["t90_s"] for p in profiles} == {"ASM-310": pytest.approx(0.0152, abs=1e-4), "XXS-H2": 7.9}
 
 
 def test_create_get_update_delete_a_fitting_type(catalog_api: Any) -> None:

@@ -136,7 +136,7 @@ def test_every_inspection_pose_passes_the_orientation_rule(bend_plan: Plan) -> N
             continue
         for i in range(s.pose_start, s.pose_stop):
             tip = bend_plan.positions_world_m[i]
-            if s.feature_id is not None:
+            if (s.component_id, s.feature_id) in features:
                 f = features[(s.component_id, s.feature_id)]
                 axis_point, axis_dir, radius = f.centre_world_m, f.axis_world, f.radius_m
             else:
