@@ -50,6 +50,9 @@ def format_loc(loc: Iterable[int | str], union_tags: frozenset[str] = frozenset(
             out += f"[{part}]"
         elif part in union_tags:
             continue
+        elif part == "":
+            # An empty key would vanish from a dotted path.
+            out += '[""]'
         else:
             out += f".{part}" if out else str(part)
     return out

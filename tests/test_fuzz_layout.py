@@ -35,7 +35,7 @@ scalars = st.one_of(
     st.sampled_from(["pipe", "fitting", "mm", "m", "HyLok CUA-4-STEL", "sniffpath.layout/1", "nearest", ""]),
 )
 KEYS = st.text(min_size=1, max_size=12)
-"""Mapping keys; the empty key is its own test below (a known gap, see test_an_empty_key_is_named)."""
+"""Mapping keys; the empty key has its own test below (test_an_empty_key_is_named)."""
 json_like = st.recursive(
     scalars,
     lambda children: st.one_of(st.lists(children, max_size=5), st.dictionaries(KEYS, children, max_size=5)),
@@ -147,15 +147,12 @@ def test_mutated_files_raise_only_input_errors(data: st.DataObject, kind: str) -
         assert exc.problems and all(isinstance(p.path, str) and p.message for p in exc.problems)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="planner.errors.format_loc renders the key '' as an empty path: 'unknown field' names no field (reported to the planner owner)",
-)
 def test_an_empty_key_is_named() -> None:
     doc = {**copy.deepcopy(VALID), "": 1}
     with pytest.raises(InputError) as info:
         layout_from_data(doc)
     _check(info.value, doc)
+    assert str(info.value) == '[""]: unknown field'
 
 
 def test_the_valid_layout_parses() -> None:
