@@ -248,7 +248,13 @@ def pipe_segments(
             pos, pointing = straight_line(pts[0] + top * above, pts[-1] + top * above, -top, options.straight_spacing_m)
             kind = "straight"
         else:
-            pos, pointing = plunging_along(pts, side_of_pipe, run.radius_m + options.standoff_m, options.curved_spacing_m)
+            hint = side_of_pipe
+            if topology == "transition":
+                # A bend or an inclined run works from its upper side, where the buoyant gas goes.
+                up = UP_WORLD - np.dot(UP_WORLD, tangent) * tangent
+                if np.linalg.norm(up) > 1e-3:
+                    hint = up / np.linalg.norm(up)
+            pos, pointing = plunging_along(pts, hint, run.radius_m + options.standoff_m, options.curved_spacing_m)
             kind = "plunging"
         segs.append(PathSegment(pipe.id, f"run{run.index}", topology, kind, pos, pointing, [None] * len(pos)))
     return segs, warnings
