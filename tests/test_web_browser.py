@@ -208,3 +208,32 @@ def test_edit_a_fitting_type(server: str, page: Any) -> None:
     page.click("#save")
     page.locator("#errors code", has_text="sealing_features[0].params.radius").wait_for()
     assert api(server, "GET", f"/api/fitting-types/{stored['id']}")["version"] == 2
+
+
+def test_two_browsers_keep_their_own_guidance_state(server: str, browser: Any) -> None:
+    layouts = [x for x in api(server, "GET", "/api/layouts") if x["name"].startswith("paper validation case 2")]
+    layout_id = (
+        layouts[0]["id"]
+        if layouts
+        else api(server, "POST", "/api/layouts", json.loads((EXAMPLES / "paper-bend.json").read_text()))["id"]
+    )
+    plan = api(server, "POST", "/api/plans", {"layout_id": layout_id, "sensor": "XXS-H2"})
+    n = len(plan["plan"]["poses"])
+    contexts = [browser.new_context(viewport={"width": 1200, "height": 900}) for _ in range(2)]
+    try:
+        first, second = (c.new_page() for c in contexts)
+        for pg in (first, second):
+            pg.set_default_timeout(30_000)
+            pg.goto(f"{server}/viewer/?plan={plan['id']}")
+            pg.get_by_text(f"Pose 1 of {n}").wait_for(timeout=60_000)
+        for _ in range(3):
+            first.get_by_role("button", name="Next").click()
+        first.get_by_text(f"Pose 4 of {n}").wait_for()
+        second.get_by_role("button", name="Next").click()
+        second.get_by_text(f"Pose 2 of {n}").wait_for()
+        # Each browser moved its own probe only.
+        assert first.get_by_text(f"Pose 4 of {n}").count() == 1
+        assert second.get_by_text(f"Pose 4 of {n}").count() == 0
+    finally:
+        for c in contexts:
+            c.close()
