@@ -560,7 +560,9 @@ def _visits(tour: _Tour, nodes: Sequence[Node]) -> list[Visit]:
     return out
 
 
-def _solve_with_chains(start_m: FloatArray, nodes: Sequence[Node], links: Sequence[Link]) -> list[Visit]:
+def _solve_with_chains(
+    start_m: FloatArray, nodes: Sequence[Node], links: Sequence[Link], time_budget_s: float = 3.0
+) -> list[Visit]:
     """Solve over chains of joined components (each a node with two ends), then expand the chains."""
     groups = chains([bool(np.allclose(nd.end_a_m, nd.end_b_m)) for nd in nodes], links)
 
@@ -570,7 +572,7 @@ def _solve_with_chains(start_m: FloatArray, nodes: Sequence[Node], links: Sequen
 
     supers = [Node(f"chain{g}", ends(*grp[0])[0], ends(*grp[-1])[1], index=g) for g, grp in enumerate(groups)]
     visits = []
-    for v in _visits(_solve(start_m, supers), supers):
+    for v in _visits(_solve(start_m, supers, time_budget_s), supers):
         grp = groups[int(v.component_id[5:])]
         for k, at_b in grp[::-1] if v.reversed else grp:
             r = at_b != v.reversed
@@ -579,15 +581,22 @@ def _solve_with_chains(start_m: FloatArray, nodes: Sequence[Node], links: Sequen
     return visits
 
 
-def order_nearest(nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = ()) -> list[Visit]:
+def order_nearest(
+    nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = (), time_budget_s: float = 3.0
+) -> list[Visit]:
+    """Greedy edges and local search over chains; ``time_budget_s`` bounds the local search."""
     if not nodes:
         return []
     start = lowest_point(nodes) if start_m is None else np.asarray(start_m, dtype=np.float64)
-    return _solve_with_chains(start, nodes, links)
+    return _solve_with_chains(start, nodes, links, time_budget_s)
 
 
 def order_bottom_up(
-    nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = (), layer_m: float = 0.25
+    nodes: Sequence[Node],
+    start_m: FloatArray | None = None,
+    links: Sequence[Link] = (),
+    time_budget_s: float = 3.0,
+    layer_m: float = 0.25,
 ) -> list[Visit]:
     """Thick height layers (by each node's lower end), bottom first, each a path from where the last ended.
 
@@ -604,14 +613,16 @@ def order_bottom_up(
         local = {int(g): i for i, g in enumerate(members)}
         sub = [nodes[int(i)] for i in members]
         sub_links = [Link(local[lk.i], lk.end_i, local[lk.j], lk.end_j) for lk in links if lk.i in local and lk.j in local]
-        visits = _solve_with_chains(here, sub, sub_links)
+        visits = _solve_with_chains(here, sub, sub_links, time_budget_s / max(1, len(np.unique(layer))))
         out += visits
         here = visits[-1].exit_m
     return out
 
 
-def order_manual(nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = ()) -> list[Visit]:
-    """The layout's order, or ascending ``order_hint`` (unhinted components after, in layout order); ``links`` unused."""
+def order_manual(
+    nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = (), time_budget_s: float = 0.0
+) -> list[Visit]:
+    """The layout's order, or ascending ``order_hint`` (unhinted components after, in layout order); no search."""
     if not nodes:
         return []
     ranked = sorted(nodes, key=lambda n: (n.order_hint is None, n.order_hint if n.order_hint is not None else 0, n.index))

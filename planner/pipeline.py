@@ -55,7 +55,8 @@ class PlanOptions:
     n_directions: int = 8
     repetitions: int = 5
     seed: int = 0
-    order_time_budget_s: float = 3.0
+    order_time_budget_s: float = 2.0
+    """Bound on the order's local search (it usually converges sooner)."""
     generation: GenerationOptions = field(default_factory=GenerationOptions)
     transit: TransitOptions = field(default_factory=TransitOptions)
 
@@ -238,7 +239,7 @@ def plan_world(
     t0 = time.perf_counter()
     nodes, links = ordering_nodes(world)
     order_fn = STRATEGIES[strategy]
-    visits: list[Visit] = order_fn(nodes, layout.start_world_m, links)
+    visits: list[Visit] = order_fn(nodes, layout.start_world_m, links, time_budget_s=options.order_time_budget_s)
     progress(f"order: {len(visits)} components by '{strategy}' in {time.perf_counter() - t0:.2f} s")
     t1 = time.perf_counter()
     raw: dict[str, list[PathSegment]] = {}
