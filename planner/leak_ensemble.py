@@ -15,6 +15,7 @@ Angles are measured round the component axis from the direction nearest world up
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,3 +89,27 @@ def run_site(run: PipeRun, body: tuple[Cylinder, ...], rate_mln_min: float, n_di
             leaks.append(Leak(centre + d * run.radius_m, d, geometry, rate_mln_min, body, axis))
             angles.append(float(a))
     return Site(run.pipe_id, f"run{run.index}", centre, tuple(leaks), tuple(angles))
+
+
+def site_key(site: Site, relative_m: FloatArray, *extra: FloatArray | str) -> str:
+    """A cache key of a local configuration: poses relative to the site, its leaks and their bodies, rounded.
+
+    ``relative_m`` ``(N, 3)`` are world points, taken relative to the site centre
+    (0.1 mm); ``extra`` arrays (times, directions) are rounded to 1e-3 of their unit,
+    strings used as they are. Two sites with the same key simulate identically.
+    """
+    h = hashlib.sha1()
+    h.update(np.round((relative_m - site.centre_world_m) * 1e4).astype(np.int64).tobytes())
+    for x in extra:
+        h.update(x.encode() if isinstance(x, str) else np.round(np.asarray(x) * 1e3).astype(np.int64).tobytes())
+    for leak in site.leaks:
+        h.update(
+            np.round(np.r_[leak.position_world_m - site.centre_world_m, leak.outflow_world, leak.axis_world] * 1e4)
+            .astype(np.int64)
+            .tobytes()
+        )
+        for c in leak.body:
+            ends = np.r_[np.asarray(c.start_m) - site.centre_world_m, np.asarray(c.end_m) - site.centre_world_m, c.radius_m]
+            h.update(np.round(ends * 1e4).astype(np.int64).tobytes())
+        h.update(f"{leak.geometry}|{leak.rate_mln_min:.6g}|{leak.radius_m}".encode())
+    return h.hexdigest()

@@ -13,14 +13,13 @@ so results are cached by a geometric key (poses relative to the site, rounded).
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from planner.generation import PathSegment
-from planner.leak_ensemble import Site
+from planner.leak_ensemble import Site, site_key
 from rules.table import TABLE_SENSOR, TOPOLOGY_RULES
 from rules.velocity import dwell_time_for_margin, max_speed_for_margin
 from simulator.ensemble import ensemble_peaks, reach_m
@@ -57,18 +56,7 @@ def _timed(positions_m: FloatArray, v_m_s: float) -> FloatArray:
 
 
 def _key(segment: PathSegment, site: Site, sensor: SensorProfile, margin: float) -> str:
-    h = hashlib.sha1()
-    h.update(np.round((segment.positions_m - site.centre_world_m) * 1e4).astype(np.int64).tobytes())
-    h.update(np.round(segment.pointing * 1e3).astype(np.int64).tobytes())
-    for leak in site.leaks:
-        h.update(
-            np.round(np.r_[leak.position_world_m - site.centre_world_m, leak.outflow_world, leak.axis_world] * 1e4)
-            .astype(np.int64)
-            .tobytes()
-        )
-        h.update(f"{leak.geometry}{leak.rate_mln_min:.6g}{leak.radius_m}".encode())
-    h.update(f"{sensor}{margin:.6g}".encode())
-    return h.hexdigest()
+    return site_key(site, segment.positions_m, segment.pointing, f"{sensor}|{margin:.6g}")
 
 
 class SpeedDesigner:

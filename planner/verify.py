@@ -20,7 +20,6 @@ are cached by a key of the poses and leaks relative to the site, rounded to 0.1 
 
 from __future__ import annotations
 
-import hashlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -30,7 +29,7 @@ import numpy as np
 
 from planner.catalog import FeatureCatalog
 from planner.layout import LayoutFile
-from planner.leak_ensemble import Site
+from planner.leak_ensemble import Site, site_key
 from planner.pipeline import PlanOptions, plan_world, prepare, sensor_from, sites_of, straight_only
 from planner.plan import Plan
 from rules.margin import sm_kons
@@ -155,27 +154,7 @@ class _SiteEvaluator:
         return self._result(site, hit)
 
     def _key(self, site: Site, pos: FloatArray, t: FloatArray, ax: FloatArray) -> str:
-        h = hashlib.sha1()
-        h.update(np.round((pos - site.centre_world_m) * 1e4).astype(np.int64).tobytes())
-        h.update(np.round(t * 1e3).astype(np.int64).tobytes())
-        h.update(np.round(ax * 1e3).astype(np.int64).tobytes())
-        for leak in site.leaks:
-            h.update(
-                np.round(np.r_[leak.position_world_m - site.centre_world_m, leak.outflow_world, leak.axis_world] * 1e4)
-                .astype(np.int64)
-                .tobytes()
-            )
-            for c in leak.body:
-                h.update(
-                    np.round(
-                        np.r_[np.asarray(c.start_m) - site.centre_world_m, np.asarray(c.end_m) - site.centre_world_m, c.radius_m]
-                        * 1e4
-                    )
-                    .astype(np.int64)
-                    .tobytes()
-                )
-            h.update(f"{leak.geometry}|{leak.rate_mln_min:.6g}|{leak.radius_m}".encode())
-        return h.hexdigest()
+        return site_key(site, pos, t, ax)
 
     def _result(self, site: Site, hit: tuple[float, int, float]) -> FeatureResult:
         margin, worst, prob = hit
