@@ -20,7 +20,21 @@ EXIT_FAILED_CHECK = 1
 EXIT_BAD_INPUT = 2
 
 # Command modules under sniffpath.cli, in the order --help lists them.
-COMMAND_MODULES: tuple[str, ...] = ("run", "example", "schema", "validate", "plan", "verify", "db", "export", "simulate", "fv", "settings", "token", "serve")
+COMMAND_MODULES: tuple[str, ...] = (
+    "run",
+    "example",
+    "schema",
+    "validate",
+    "plan",
+    "verify",
+    "db",
+    "export",
+    "simulate",
+    "fv",
+    "settings",
+    "token",
+    "serve",
+)
 
 
 class CliError(Exception):
