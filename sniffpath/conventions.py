@@ -158,7 +158,9 @@ def check_unit_vector(v: ArrayLike, name: str = "direction", tol: float | None =
         raise ValueError(f"Expected a unit {name}, got the zero vector")
     if abs(norm - 1.0) > tol:
         raise ValueError(f"Expected a unit {name} (norm 1 ± {tol:g}), got norm {norm:.4g}")
-    return a / norm
+    # Leave a vector that is unit to rounding as it is, so normalising is idempotent
+    # (values stored and read back must compare equal).
+    return a if abs(norm - 1.0) <= 4 * np.finfo(np.float64).eps else a / norm
 
 
 def check_quaternion_wxyz(q: ArrayLike, tol: float | None = None) -> FloatArray:
@@ -172,7 +174,7 @@ def check_quaternion_wxyz(q: ArrayLike, tol: float | None = None) -> FloatArray:
     norm = float(np.linalg.norm(a))
     if abs(norm - 1.0) > tol:
         raise ValueError(f"Expected unit quaternion (norm 1 ± {tol:g}), got norm {norm:.4g}")
-    return a / norm
+    return a if abs(norm - 1.0) <= 4 * np.finfo(np.float64).eps else a / norm
 
 
 # --- quaternions and rotations --------------------------------------------------------
