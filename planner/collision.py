@@ -63,6 +63,19 @@ def rod_samples(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -
     return tips[:, None, :] + offsets[None, :, None] * dirs[:, None, :]
 
 
+def tip_rim_points(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody, n: int = 8) -> FloatArray:
+    """Points ``(P, n, 3)`` on the rim of the probe's flat end face at P poses."""
+    tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
+    d = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
+    helper = np.where(np.abs(d[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    u = np.cross(d, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    w = np.cross(d, u)
+    ang = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    ring = np.cos(ang)[None, :, None] * u[:, None, :] + np.sin(ang)[None, :, None] * w[:, None, :]
+    return tips[:, None, :] + probe.radius_m * ring
+
+
 class ObstacleIndex:
     """All component bodies of a layout (``component id -> cylinders``) and mounting planes, for clearance queries."""
 
@@ -189,7 +202,11 @@ class ObstacleIndex:
         samples = rod_samples(tips_m, handle_dirs, probe)
         p, s = samples.shape[:2]
         gap = self.clearance_m(samples.reshape(-1, 3)).reshape(p, s) - probe.sample_radii_m()[None, :]
-        return gap.min(axis=1) if s else np.full(p, np.inf)
+        # The first sphere only touches the tip's centre; the rim of the flat end face is
+        # checked as points (a surface beside the tip would otherwise go unseen by 0.4 radii).
+        rim = tip_rim_points(tips_m, handle_dirs, probe)
+        rim_gap = self.clearance_m(rim.reshape(-1, 3)).reshape(p, -1)
+        return np.minimum(gap.min(axis=1) if s else np.inf, rim_gap.min(axis=1))
 
     def rod_collides(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> np.ndarray:
         """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane."""
