@@ -197,6 +197,7 @@ class WorldLayout:
     runs: dict[str, list[PipeRun]]
     features: dict[str, list[WorldFeature]]
     orientations: dict[str, Orientation]
+    """Each fitting by its main axis; generation classifies each line of sealing circles on its own."""
     bodies: dict[str, tuple[Cylinder, ...]]
     fitting_types: dict[str, FittingType]
 

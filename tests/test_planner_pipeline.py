@@ -234,3 +234,11 @@ def test_generated_layouts_cover_every_feature_with_one_continuous_trajectory(n:
     # Every pipe carries inspection poses.
     for p in layout.pipes:
         assert inspection_segments(plan, p.id), p.id
+
+
+def test_stage_one_classifies_fittings_by_their_main_axis() -> None:
+    _, world = prepare(layout_from_data(electrolyzer(12, seed=3)), CATALOG)
+    for cid, orientation in world.orientations.items():
+        axis = world.layout.component(cid).axis_world  # type: ignore[union-attr]
+        assert orientation == ("vertical" if abs(axis[2]) > 0.99 else "horizontal"), cid
+    assert {"vertical", "horizontal"} <= set(world.orientations.values())
