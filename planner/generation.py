@@ -27,7 +27,7 @@ from planner.collision import ObstacleIndex, ProbeBody, rod_samples
 from planner.errors import InputError, Problem
 from planner.geometry import PipeRun, WorldFeature, WorldLayout, classify_direction
 from planner.model import ComponentSpec, FittingSpec, PipeSpec
-from rules.path_shapes import PLUNGING_WAVELENGTH_M, plunge_depth_m, plunging_loop, straight_line
+from rules.path_shapes import plunging_loop, plunging_polyline, polyline_length_m, straight_line
 from rules.table import TOPOLOGY_RULES
 from simulator.bodies import Cylinder, signed_distance_rowwise, stack_cylinders
 from sniffpath.conventions import UP_WORLD, FloatArray, any_perpendicular
@@ -89,7 +89,7 @@ class PathSegment:
 
     @property
     def length_m(self) -> float:
-        return float(np.linalg.norm(np.diff(self.positions_m, axis=0), axis=1).sum())
+        return polyline_length_m(self.positions_m)
 
 
 @dataclass
@@ -183,37 +183,6 @@ def _open_side(
     return np.asarray(sides[int(np.argmax(score))], dtype=np.float64)
 
 
-def plunging_along(points_m: FloatArray, side_hint: FloatArray, near_m: float, spacing_m: float) -> tuple[FloatArray, FloatArray]:
-    """The plunging path beside a centre line that may bend (``points_m`` ``(K, 3)``).
-
-    The same shape as :func:`rules.path_shapes.plunging_line` — the tip dips to
-    ``near_m`` from the axis every wavelength and backs off by the depth between, the
-    path about 13 % longer than the line — with the working side carried along the
-    curve: ``side_hint`` projected normal to the local tangent.
-    """
-    seg = np.diff(points_m, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
-    cum = np.r_[0.0, np.cumsum(seg_len)]
-    length = float(cum[-1])
-    periods = max(1, round(length / PLUNGING_WAVELENGTH_M))
-    lam = length / periods
-    depth = plunge_depth_m(PLUNGING_WAVELENGTH_M) * lam / PLUNGING_WAVELENGTH_M
-    n = max(2, int(np.ceil(length * 1.13 / spacing_m)) + 1)
-    s = np.linspace(0.0, length, n)
-    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
-    tangent = seg[k] / seg_len[k][:, None]
-    axis_pts = points_m[k] + tangent * (s - cum[k])[:, None]
-    side = side_hint[None, :] - (tangent @ side_hint)[:, None] * tangent
-    norm = np.linalg.norm(side, axis=1, keepdims=True)
-    fallback = np.array([any_perpendicular(t) for t in tangent[(norm[:, 0] < 1e-6)]]) if np.any(norm < 1e-6) else None
-    if fallback is not None:
-        side[norm[:, 0] < 1e-6] = fallback
-        norm = np.linalg.norm(side, axis=1, keepdims=True)
-    side /= norm
-    d = near_m + 0.5 * depth * (1.0 - np.cos(2 * np.pi * s / lam))
-    return axis_pts + d[:, None] * side, -side
-
-
 def pipe_segments(
     pipe: PipeSpec, runs: list[PipeRun], obstacles: ObstacleIndex, options: GenerationOptions
 ) -> tuple[list[PathSegment], list[str]]:
@@ -254,7 +223,7 @@ def pipe_segments(
                 up = UP_WORLD - np.dot(UP_WORLD, tangent) * tangent
                 if np.linalg.norm(up) > 1e-3:
                     hint = up / np.linalg.norm(up)
-            pos, pointing = plunging_along(pts, hint, run.radius_m + options.standoff_m, options.curved_spacing_m)
+            pos, pointing = plunging_polyline(pts, hint, run.radius_m + options.standoff_m, options.curved_spacing_m)
             kind = "plunging"
         segs.append(PathSegment(pipe.id, f"run{run.index}", topology, kind, pos, pointing, [None] * len(pos)))
     return segs, warnings

@@ -17,6 +17,7 @@ import numpy as np
 
 from planner.catalog import BodySection, CirclePrimitive, FeatureCatalog, FittingType, ParametricBody
 from planner.model import FittingSpec, Layout, PipeSpec
+from rules.path_shapes import polyline_length_m
 from simulator.bodies import Cylinder
 from sniffpath.conventions import TOL, UP_WORLD, FloatArray, rotate_vectors, transform_points
 
@@ -50,7 +51,7 @@ class PipeRun:
 
     @property
     def length_m(self) -> float:
-        return float(np.linalg.norm(np.diff(self.points_world_m, axis=0), axis=1).sum())
+        return polyline_length_m(self.points_world_m)
 
 
 def pipe_runs(pipe: PipeSpec, bend_step_deg: float = 5.0) -> list[PipeRun]:

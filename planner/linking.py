@@ -18,6 +18,7 @@ import numpy as np
 
 from planner.collision import ObstacleIndex, ProbeBody
 from planner.generation import PathSegment
+from rules.path_shapes import polyline_length_m
 from sniffpath.conventions import UP_WORLD, FloatArray
 
 
@@ -99,7 +100,7 @@ class Transit:
 
     @property
     def length_m(self) -> float:
-        return float(np.linalg.norm(np.diff(self.positions_m, axis=0), axis=1).sum())
+        return polyline_length_m(self.positions_m)
 
 
 def straight_moves_clear(

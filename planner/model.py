@@ -14,6 +14,7 @@ import numpy as np
 from planner.catalog import FeatureCatalog
 from planner.errors import InputError, Problem
 from planner.layout import Attributes, Fitting, LayoutFile, Pipe
+from rules.path_shapes import polyline_length_m
 from sniffpath.conventions import (
     FloatArray,
     R_world_component_from_axis_roll,
@@ -186,7 +187,7 @@ def fitting_type_counts(layout: Layout) -> dict[str, int]:
 
 def summary(layout: Layout) -> dict[str, object]:
     """Counts and extents of a resolved layout, for ``sniffpath validate``."""
-    pipe_len = float(sum(np.linalg.norm(np.diff(p.axis_world_m, axis=0), axis=1).sum() for p in layout.pipes))
+    pipe_len = sum(polyline_length_m(p.axis_world_m) for p in layout.pipes)
     bounds = layout_bounds_m(layout)
     return {
         "name": layout.name,

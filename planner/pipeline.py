@@ -26,7 +26,7 @@ from planner.leak_ensemble import Site, feature_site, run_site
 from planner.linking import Transit, TransitOptions, order_segments, plan_transits
 from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
 from planner.ordering import STRATEGIES, Node, Visit
-from planner.plan import OrderStep, Plan, Segment
+from planner.plan import OrderStep, Plan, Segment, pose_steps
 from planner.speeds import SpeedDesign, SpeedDesigner
 from rules.table import TABLE_SENSOR
 from simulator.sensor import SensorProfile
@@ -197,8 +197,7 @@ class _Assembler:
         pointing = np.concatenate([r.pointing for r in self.runs])
         v = np.repeat([r.v_m_s for r in self.runs], counts)
         hold = np.repeat([r.hold_s for r in self.runs], counts)
-        step = np.r_[0.0, np.linalg.norm(np.diff(pos, axis=0), axis=1)]
-        dt = np.where(v > 0, step / np.where(v > 0, v, 1.0), hold)
+        step, dt = pose_steps(pos, v, hold)
         t = np.cumsum(dt)
         seg_of_pose = np.repeat(np.arange(len(self.runs)), counts)
         stops = np.cumsum(counts)

@@ -28,6 +28,18 @@ TOPOLOGIES: tuple[str, ...] = ("horizontal_pipe", "vertical_pipe", "horizontal_f
 SEGMENT_KINDS: tuple[str, ...] = ("straight", "plunging", "loop", "transit", "dwell")
 
 
+def pose_steps(positions_m: FloatArray, v_m_s: FloatArray, hold_s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Move lengths ``(N,)`` and durations ``(N,)`` into each pose under the plan's timing convention.
+
+    ``v_m_s`` ``(N,)`` is the speed arriving at a pose; where it is 0 (a dwell) the
+    duration is ``hold_s`` ``(N,)``. The first pose has no move. Arrival times are the
+    cumulative sum of the durations.
+    """
+    step = np.r_[0.0, np.linalg.norm(np.diff(positions_m, axis=0), axis=1)] if len(positions_m) else np.zeros(0)
+    moving = v_m_s > 0
+    return step, np.where(moving, step / np.where(moving, v_m_s, 1.0), hold_s)
+
+
 @dataclass(frozen=True)
 class Segment:
     """A run of consecutive poses with one kind and one admissible speed.

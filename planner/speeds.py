@@ -20,6 +20,7 @@ import numpy as np
 
 from planner.generation import PathSegment
 from planner.leak_ensemble import Site, site_key
+from planner.plan import pose_steps
 from rules.table import TABLE_SENSOR, TOPOLOGY_RULES
 from rules.velocity import dwell_time_for_margin, max_speed_for_margin
 from simulator.ensemble import ensemble_peaks, reach_m
@@ -51,8 +52,9 @@ class SpeedDesign:
 
 
 def _timed(positions_m: FloatArray, v_m_s: float) -> FloatArray:
-    d = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(positions_m, axis=0), axis=1))]
-    return d / v_m_s
+    """Arrival times ``(N,)`` of poses ``(N, 3)`` run at one speed."""
+    n = len(positions_m)
+    return np.cumsum(pose_steps(positions_m, np.full(n, v_m_s), np.zeros(n))[1])
 
 
 def _key(segment: PathSegment, site: Site, sensor: SensorProfile, margin: float) -> str:

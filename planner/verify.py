@@ -31,7 +31,7 @@ from planner.catalog import FeatureCatalog
 from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, site_key
 from planner.pipeline import PlanOptions, plan_world, prepare, sensor_from, sites_of, straight_only
-from planner.plan import Plan
+from planner.plan import Plan, pose_steps
 from rules.margin import sm_kons
 from simulator.ensemble import detection_rate, ensemble_peaks
 from simulator.sensor import SensorProfile
@@ -261,8 +261,7 @@ def _match_speeds(baseline: Plan, plan: Plan) -> None:
     for s in baseline.segments:
         if s.component_id is not None and s.component_id in limit and s.kind != "dwell":
             v[s.pose_start : s.pose_stop] = limit[s.component_id]
-    step = np.r_[0.0, np.linalg.norm(np.diff(baseline.positions_world_m, axis=0), axis=1)]
-    dt = np.where(v > 0, step / np.where(v > 0, v, 1.0), np.r_[0.0, np.diff(baseline.t_s)])
+    _, dt = pose_steps(baseline.positions_world_m, v, np.r_[0.0, np.diff(baseline.t_s)])
     baseline.v_m_s = v
     baseline.t_s = np.cumsum(dt)
 

@@ -69,28 +69,51 @@ def plunging_line(
     wavelength_m: float = PLUNGING_WAVELENGTH_M,
     length_factor: float = PLUNGING_LENGTH_FACTOR,
 ) -> tuple[FloatArray, FloatArray]:
-    """A plunging path beside an axis from ``axis_start_m`` to ``axis_end_m``.
+    """A plunging path beside a straight axis from ``axis_start_m`` to ``axis_end_m``.
 
     ``outward`` (3,) is the unit side the probe works from (perpendicular to the
     axis); ``near_m`` the distance of the near-surface zone from the axis (pipe
     radius + stand-off). The tip dips to ``near_m`` at the start and every
     wavelength, and backs off by the depth between. The probe points at the axis.
+    The straight case of :func:`plunging_polyline`.
     """
-    axis = axis_end_m - axis_start_m
-    length = float(np.linalg.norm(axis))
-    depth = plunge_depth_m(wavelength_m, length_factor)
-    # Whole periods keep the path ending in the near zone; at least one period.
+    return plunging_polyline(np.stack([axis_start_m, axis_end_m]), outward, near_m, spacing_m, wavelength_m, length_factor)
+
+
+def plunging_polyline(
+    points_m: FloatArray,
+    side_hint: FloatArray,
+    near_m: float,
+    spacing_m: float,
+    wavelength_m: float = PLUNGING_WAVELENGTH_M,
+    length_factor: float = PLUNGING_LENGTH_FACTOR,
+) -> tuple[FloatArray, FloatArray]:
+    """The plunging path beside a centre line that may bend (``points_m`` ``(K, 3)``, K >= 2).
+
+    The working side is ``side_hint`` projected normal to the local tangent, so it
+    is carried round bends. Whole periods (at least one) keep the path ending in
+    the near zone; the depth is scaled with the period so the slope, and thus the
+    length factor, stay the same.
+    """
+    seg = np.diff(points_m, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    cum = np.r_[0.0, np.cumsum(seg_len)]
+    length = float(cum[-1])
     periods = max(1, round(length / wavelength_m))
     lam = length / periods
-    depth *= lam / wavelength_m  # same slope, so the same length factor
+    depth = plunge_depth_m(wavelength_m, length_factor) * lam / wavelength_m
     n = max(2, int(np.ceil(length * length_factor / spacing_m)) + 1)
     s = np.linspace(0.0, length, n)
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    tangent = seg[k] / seg_len[k][:, None]
+    axis_pts = points_m[k] + tangent * (s - cum[k])[:, None]
+    side = side_hint[None, :] - (tangent @ side_hint)[:, None] * tangent
+    weak = np.linalg.norm(side, axis=1) < 1e-6
+    if weak.any():  # the hint runs along the tangent there: any perpendicular will do
+        side[weak] = np.array([any_perpendicular(t) for t in tangent[weak]])
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
     d = near_m + 0.5 * depth * (1.0 - np.cos(2 * np.pi * s / lam))
-    u = axis / length
-    out = outward - np.dot(outward, u) * u
-    out /= np.linalg.norm(out)
-    pos = axis_start_m + s[:, None] * u + d[:, None] * out
-    return pos, np.broadcast_to(-out, pos.shape).copy()
+    return axis_pts + d[:, None] * side, -side
 
 
 def _loop_points(near_m: float, depth_m: float, lobes: int, n: int) -> tuple[FloatArray, FloatArray]:
