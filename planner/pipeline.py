@@ -57,6 +57,12 @@ class PlanOptions:
     seed: int = 0
     order_time_budget_s: float = 2.0
     """Bound on the order's local search (it usually converges sooner)."""
+    repair: bool = True
+    """Verify the plan and repair what misses ``required_margin`` (slower segments, dwells; :mod:`planner.repair`)."""
+    repair_rounds: int = 4
+    """At most this many verify-and-repair rounds."""
+    repair_max_dwell_s: float | None = None
+    """Longest dwell a repair may hold; None: three T90 of the sensor (a held reading has all but settled)."""
     generation: GenerationOptions = field(default_factory=GenerationOptions)
     transit: TransitOptions = field(default_factory=TransitOptions)
 
@@ -81,6 +87,12 @@ def check_options(options: PlanOptions) -> None:
         problems.append(Problem("strategy", f"must be one of {', '.join(STRATEGIES)}, got {options.strategy!r}"))
     if not np.isfinite(options.required_margin) or options.required_margin <= 0:
         problems.append(Problem("required_margin", f"must be > 0, got {options.required_margin!r}"))
+    if options.repair_rounds < 1:
+        problems.append(Problem("repair_rounds", f"must be at least 1, got {options.repair_rounds}"))
+    if options.repair_max_dwell_s is not None and not (
+        np.isfinite(options.repair_max_dwell_s) and options.repair_max_dwell_s > 0
+    ):
+        problems.append(Problem("repair_max_dwell_s", f"must be > 0, got {options.repair_max_dwell_s!r}"))
     if options.n_directions < 8:
         problems.append(Problem("n_directions", f"must be at least 8, got {options.n_directions}"))
     if problems:
@@ -331,14 +343,19 @@ def prepare(layout_file: LayoutFile, catalog: FeatureCatalog) -> tuple[Layout, W
 def plan_layout(
     layout_file: LayoutFile, catalog: FeatureCatalog, options: PlanOptions | None = None, progress: Progress = _noop
 ) -> Plan:
-    """Plan a validated layout file against a feature catalog."""
+    """Plan a validated layout file against a feature catalog; with ``options.repair``, verify and repair it."""
     options = options or PlanOptions()
     check_options(options)
     sensor_from(catalog, options.sensor)
     t0 = time.perf_counter()
     layout, world = prepare(layout_file, catalog)
     progress(f"frames: {len(layout.components)} components in the world frame in {time.perf_counter() - t0:.2f} s")
-    return plan_world(layout, world, catalog, options, progress, layout_file.model_dump(mode="json", exclude_none=True))
+    plan = plan_world(layout, world, catalog, options, progress, layout_file.model_dump(mode="json", exclude_none=True))
+    if not options.repair:
+        return plan
+    from planner.repair import repair_plan  # it verifies, and verification plans the baseline with this module
+
+    return repair_plan(plan, layout, world, catalog, options, progress).plan
 
 
 def straight_only(layout_file: LayoutFile) -> LayoutFile:

@@ -31,7 +31,8 @@ SLUGGISH = SensorProfile("Sluggish", t90_s=60.0, delay_s=20.0, aspirated_flow_sc
 
 
 def test_xxs_h2_speeds_are_the_rule_table(tmp_path: object) -> None:
-    plan = plan_layout(layout_from_data(paper_bend()), SEED, PlanOptions())
+    # The speed design as planned; repair may only lower these (tests/test_planner_repair.py).
+    plan = plan_layout(layout_from_data(paper_bend()), SEED, PlanOptions(repair=False))
     for s in plan.segments:
         if s.kind in ("straight", "plunging", "loop"):
             rule = TOPOLOGY_RULES[s.topology]  # type: ignore[index]
@@ -54,7 +55,8 @@ def test_other_sensors_get_model_speeds_capped_by_the_table() -> None:
 
 def test_a_sluggish_sensor_gets_dwell_points() -> None:
     catalog = catalog_with(SLUGGISH)
-    plan = plan_layout(layout_from_data(paper_union()), catalog, PlanOptions(sensor="Sluggish"))
+    # The speed designer's dwells (repair adds its own, shorter ones, tests/test_planner_repair.py).
+    plan = plan_layout(layout_from_data(paper_union()), catalog, PlanOptions(sensor="Sluggish", repair=False))
     dwells = [s for s in plan.segments if s.kind == "dwell"]
     assert dwells, "a 60 s sensor cannot clear the margin at any acceptable speed; the plan must hold still"
     for d in dwells:

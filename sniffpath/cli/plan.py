@@ -33,6 +33,12 @@ def add_plan_options(p: argparse.ArgumentParser) -> None:
         "--probe-length-mm", type=float, default=120.0, help="probe rod length checked for collision, mm (default 120)"
     )
     p.add_argument("--force", action="store_true", help="accept every mode override that breaks the rules (recorded as warnings)")
+    p.add_argument(
+        "--no-repair",
+        action="store_true",
+        help="keep the planned speeds: do not verify the plan and slow down (or dwell at) what misses --margin",
+    )
+    p.add_argument("--repair-rounds", type=int, default=4, help="at most this many verify-and-repair rounds (default 4)")
     add_catalog_options(p)
 
 
@@ -46,11 +52,15 @@ def plan_options_from(args: argparse.Namespace) -> object:
             raise CliError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
     if not args.probe_length_mm > 0:
         raise CliError(f"--probe-length-mm must be > 0, got {args.probe_length_mm}")
+    if args.repair_rounds < 1:
+        raise CliError(f"--repair-rounds must be at least 1, got {args.repair_rounds}")
     return PlanOptions(
         sensor=args.sensor,
         min_rate_mln_min=args.min_rate,
         strategy=args.strategy,
         required_margin=args.margin,
+        repair=not args.no_repair,
+        repair_rounds=args.repair_rounds,
         generation=GenerationOptions(
             standoff_m=args.standoff_mm / 1000.0,
             straight_standoff_m=args.straight_standoff_mm / 1000.0,
@@ -69,7 +79,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Plan one continuous inspection trajectory: order the components, generate the rule-conformant path of "
             "each (straight, plunging, loops), drop unreachable poses, link with collision-checked transits and give "
-            "every segment its admissible speed. Writes sniffpath.plan/1 JSON (or another --format)."
+            "every segment its admissible speed. Then verify the plan against the worst-case leak ensemble and repair "
+            "what misses --margin: slow those segments down (not below the floor), else hold a dwell at the pose nearest "
+            "the site; every repair is a warning in the plan (--no-repair keeps the planned speeds). "
+            "Writes sniffpath.plan/1 JSON (or another --format)."
         ),
     )
     p.add_argument("layout", help="layout file (.json, .yaml or .yml)")
