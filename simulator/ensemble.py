@@ -6,8 +6,11 @@ near it and one leak per outflow direction. What makes it fast:
 - plumes are built once per *local configuration* (geometry, rate, body and
   gravity in the leak's own frame, sensor, parameters) and cached, so the same
   fitting type at the same mounting reuses them; only a rigid transform is per leak;
-- the field is evaluated only at poses within :func:`reach_m` of the leak (the rest
-  read 0), on the poses subdivided to at most 2 mm apart, and interpolated in time;
+- the field is evaluated only where the probe is at the sensor model's time steps
+  (a step covers v * dt, 1.7-5 mm at 10-30 mm/s for the XXS-H2 cell; a dwell or the
+  tail is one point), and only within :func:`reach_m` of the leak (the rest read 0);
+  where the steps are denser than the path (slow passes), on the poses subdivided to
+  at most 2 mm apart, interpolated in time;
 - all repetitions of a leak share one field evaluation: the fluctuation is a
   multiplicative process on the tip concentration, and one ``lfilter`` call runs
   the sensor over every repetition at once;
@@ -17,7 +20,11 @@ near it and one leak per outflow direction. What makes it fast:
 - leaks that share their local cylinder (the 8 outflow directions of one sealing
   circle or pipe run) are evaluated together, in one array operation.
 
-None of this approximates: the numbers are those of the plain evaluation.
+None of this approximates beyond the time step itself (the sensor model holds the
+tip concentration over each step). ``lookup="grid"`` (opt-in) reads a cached local
+grid instead (:class:`LocalGrid`, bounded memory): measured in
+``bench/bench_simulator.py``, the direct sums are faster on every workload there,
+so they are the default.
 """
 
 from __future__ import annotations
@@ -57,7 +64,10 @@ GRID_SPACING_M = 0.0005
 XXS-H2 cell) is about 1.5 mm across, so trilinear lookup stays within ~1 % of the direct evaluation."""
 _BRICK = 8
 _OFF = 1 << 20  # brick indices are packed into one int64, 21 bits each
-_GRID_CACHE_SIZE = 512
+GRID_MEMORY_BUDGET_BYTES = 64 * 2**20
+"""All cached local grids together hold at most this much (least recently used bricks, then grids, go first)."""
+_BRICK_BYTES = (_BRICK + 1) ** 3 * 2 * 8
+_GRID_CACHE_SIZE = 64
 _grids: OrderedDict[tuple[object, ...], LocalGrid] = OrderedDict()
 
 
@@ -67,24 +77,31 @@ class LocalGrid:
     Nodes are ``GRID_SPACING_M`` apart in the leak's own frame, in bricks of
     8 x 8 x 8 cells that are evaluated exactly (:func:`simulator.fields.puff_sums`)
     the first time a sample point falls in them; the grid holds the uncapped sums,
-    so the sample cap and the body test stay exact per point.
+    so the sample cap and the body test stay exact per point. At most
+    ``max_bricks`` bricks are kept (least recently used dropped first; 11.7 kB
+    each); all grids of the cache together stay within :data:`GRID_MEMORY_BUDGET_BYTES`.
     """
 
-    def __init__(self, puffs: Puffs, spacing_m: float = GRID_SPACING_M) -> None:
+    def __init__(self, puffs: Puffs, spacing_m: float = GRID_SPACING_M, max_bricks: int | None = None) -> None:
         self.puffs = puffs
         self.h = float(spacing_m)
-        self.bricks: dict[int, FloatArray] = {}
+        self.max_bricks = max(1, GRID_MEMORY_BUDGET_BYTES // _BRICK_BYTES) if max_bricks is None else max_bricks
+        self.bricks: OrderedDict[int, FloatArray] = OrderedDict()
         off = np.arange(_BRICK + 1)
         self._nodes = np.stack(np.meshgrid(off, off, off, indexing="ij"), axis=-1).reshape(-1, 3)
 
-    def _fill(self, keys: list[int], bricks: np.ndarray) -> None:
+    @property
+    def nbytes(self) -> int:
+        """Memory held by the filled bricks."""
+        return len(self.bricks) * _BRICK_BYTES
+
+    def _fill(self, keys: list[int], bricks: np.ndarray) -> list[FloatArray]:
         k = bricks
         nodes = np.asarray(((k[:, None, :] * _BRICK + self._nodes[None]) * self.h).reshape(-1, 3), dtype=np.float64)
         c, ci = puff_sums(self.puffs, nodes, np.zeros(1, dtype=np.intp))
         n = _BRICK + 1
         vals = np.stack([c[0], ci[0]], axis=-1).reshape(len(keys), n, n, n, 2)
-        for j, key in enumerate(keys):
-            self.bricks[key] = vals[j]
+        return [vals[j] for j in range(len(keys))]
 
     def lookup(self, ps_local: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Uncapped concentration ``(N,)`` and intensity-weighted concentration ``(N,)`` at local sample points ``(N, 3)``."""
@@ -96,10 +113,16 @@ class LocalGrid:
         code = ((brick[:, 0] + _OFF) << 42) | ((brick[:, 1] + _OFF) << 21) | (brick[:, 2] + _OFF)
         uniq, first, inv = np.unique(code, return_index=True, return_inverse=True)
         keys = uniq.tolist()
-        missing = [j for j, key in enumerate(keys) if key not in self.bricks]
-        if missing:
-            self._fill([keys[j] for j in missing], brick[first[missing]])
-        stack = np.stack([self.bricks[key] for key in keys])  # (K, 9, 9, 9, 2)
+        found = [self.bricks.get(key) for key in keys]
+        missing = [j for j, v in enumerate(found) if v is None]
+        filled = iter(self._fill([keys[j] for j in missing], brick[first[missing]]) if missing else [])
+        got = [v if v is not None else next(filled) for v in found]
+        for key, v in zip(keys, got, strict=True):
+            self.bricks[key] = v
+            self.bricks.move_to_end(key)
+        while len(self.bricks) > self.max_bricks:
+            self.bricks.popitem(last=False)
+        stack = np.stack(got)  # (K, 9, 9, 9, 2)
         inv = inv.ravel()
         out = np.zeros((len(ps_local), 2))
         for dx in (0, 1):
@@ -112,6 +135,11 @@ class LocalGrid:
         return out[:, 0], out[:, 1]
 
 
+def grid_cache_nbytes() -> int:
+    """Memory held by all cached local grids (bounded by :data:`GRID_MEMORY_BUDGET_BYTES`)."""
+    return sum(g.nbytes for g in _grids.values())
+
+
 def _grid_for(key: tuple[object, ...], local: Puffs) -> LocalGrid:
     g = _grids.get(key)
     if g is None:
@@ -121,6 +149,20 @@ def _grid_for(key: tuple[object, ...], local: Puffs) -> LocalGrid:
     else:
         _grids.move_to_end(key)
     return g
+
+
+def _enforce_grid_budget() -> None:
+    """Drop bricks of the least recently used grids (then the oldest bricks) until the cache fits its budget."""
+    total = sum(len(g.bricks) for g in _grids.values())
+    limit = GRID_MEMORY_BUDGET_BYTES // _BRICK_BYTES
+    while total > limit and _grids:
+        key, g = next(iter(_grids.items()))
+        drop = min(total - limit, len(g.bricks))
+        for _ in range(drop):
+            g.bricks.popitem(last=False)
+        total -= drop
+        if not g.bricks and len(_grids) > 1:
+            del _grids[key]
 
 
 class _LeakMemo:
@@ -243,6 +285,13 @@ def _subdivide(
     return np.vstack([p, pos[-1:]]), np.r_[tt, t[-1]]
 
 
+def _interp_rows(t_new: FloatArray, t_old: FloatArray, rows: FloatArray) -> FloatArray:
+    """Rows ``(N, k)`` given at increasing times ``t_old`` ``(N,)``, linearly interpolated to ``t_new`` ``(T,)``: ``(T, k)``."""
+    if len(t_old) == 1:
+        return np.repeat(rows, len(t_new), axis=0)
+    return np.stack([np.interp(t_new, t_old, rows[:, k]) for k in range(rows.shape[1])], axis=1)
+
+
 def _tip_series(
     positions_world_m: ArrayLike,
     t_s: ArrayLike,
@@ -258,33 +307,56 @@ def _tip_series(
     pos, t = check_pose_sequence(positions_world_m, t_s)
     dt = float(dt_s) if dt_s is not None else max(min(sensor.tau_s / 20.0, 0.1), 1e-3)
     tail = default_tail_s(sensor) if tail_s is None else float(tail_s)
-    if len(pos) > 1:
-        p_eval, t_eval = _subdivide(pos, t, EVAL_SPACING_M)
-    else:
-        p_eval, t_eval = pos, t
-    t_strict = t_eval + np.arange(len(t_eval)) * 1e-12
-    axes_eval = None
+    if lookup not in ("grid", "direct"):
+        raise ValueError(f"lookup: must be 'grid' or 'direct', got {lookup!r}")
+    axes = None
     if probe_axes_world is not None:
-        ax = np.asarray(probe_axes_world, dtype=np.float64)
-        if ax.shape != pos.shape:
-            raise ValueError(f"Expected probe_axes_world with shape {pos.shape}, got {ax.shape}")
-        if len(pos) > 1:
-            axes_eval, _ = _subdivide(ax, t, EVAL_SPACING_M, seg_from=pos)
-        else:
-            axes_eval = ax
-        axes_eval = axes_eval / np.maximum(np.linalg.norm(axes_eval, axis=1), 1e-12)[:, None]
+        axes = np.asarray(probe_axes_world, dtype=np.float64)
+        if axes.shape != pos.shape:
+            raise ValueError(f"Expected probe_axes_world with shape {pos.shape}, got {axes.shape}")
     n_t = math.floor((t[-1] - t[0] + tail) / dt) + 1
     t_grid = t[0] + np.arange(n_t) * dt
     c_all = np.zeros((len(leaks), n_t))
     i_all = np.zeros((len(leaks), n_t))
-    if lookup not in ("grid", "direct"):
-        raise ValueError(f"lookup: must be 'grid' or 'direct', got {lookup!r}")
-    series = _path_series(p_eval, axes_eval, leaks, sensor, params, lookup)
-    for j, (c, inten) in enumerate(series):
+    # Where the probe is at each step of the sensor model (the tail holds at the last pose); a run of equal
+    # positions (a dwell, the tail) is evaluated once.
+    t_strict = t + np.arange(len(t)) * 1e-12
+    p_steps = _interp_rows(t_grid, t_strict, pos)
+    changed = np.r_[True, np.any(p_steps[1:] != p_steps[:-1], axis=1)]
+    axes_steps = None
+    if axes is not None:
+        axes_steps = _interp_rows(t_grid, t_strict, axes)
+        changed[1:] |= np.any(axes_steps[1:] != axes_steps[:-1], axis=1)
+    n_distinct = int(changed.sum())
+    if len(pos) > 1:
+        p_eval, t_eval = _subdivide(pos, t, EVAL_SPACING_M)
+    else:
+        p_eval, t_eval = pos, t
+    if n_distinct <= len(p_eval):
+        # Fewer sensor steps than path points (the usual case: a step covers v * dt = 1.7-5 mm at 10-30 mm/s for
+        # the XXS-H2 cell): evaluate exactly where the probe is at each step.
+        rows = np.flatnonzero(changed)
+        p_at = p_steps[rows]
+        axes_at = None
+        if axes_steps is not None:
+            axes_at = axes_steps[rows]
+            axes_at /= np.maximum(np.linalg.norm(axes_at, axis=1), 1e-12)[:, None]
+        expand = np.cumsum(changed) - 1
+        for j, (c, inten) in enumerate(_path_series(p_at, axes_at, leaks, sensor, params, lookup)):
+            if c is not None and inten is not None:
+                c_all[j], i_all[j] = c[expand], inten[expand]
+        return dt, c_all, i_all
+    # Dense sensor steps (slow passes): evaluate on the path at most EVAL_SPACING_M apart, interpolate in time.
+    t_eval_strict = t_eval + np.arange(len(t_eval)) * 1e-12
+    axes_eval = None
+    if axes is not None:
+        axes_eval = _subdivide(axes, t, EVAL_SPACING_M, seg_from=pos)[0] if len(pos) > 1 else axes
+        axes_eval = axes_eval / np.maximum(np.linalg.norm(axes_eval, axis=1), 1e-12)[:, None]
+    for j, (c, inten) in enumerate(_path_series(p_eval, axes_eval, leaks, sensor, params, lookup)):
         if c is None or inten is None:
             continue
-        c_all[j] = np.interp(t_grid, t_strict, c, right=c[-1])
-        i_all[j] = np.interp(t_grid, t_strict, inten, right=inten[-1])
+        c_all[j] = np.interp(t_grid, t_eval_strict, c, right=c[-1])
+        i_all[j] = np.interp(t_grid, t_eval_strict, inten, right=inten[-1])
     return dt, c_all, i_all
 
 
@@ -352,6 +424,7 @@ def _grid_series(memo: _LeakMemo, ps_world: FloatArray, sd: FloatArray) -> tuple
     """Tip concentration and intensity ``(M,)`` of one leak at world sample points ``(M, 3)`` by trilinear lookup."""
     local = memo.local
     c_sum, ci_sum = _grid_for(memo.key, local).lookup((ps_world - memo.origin) @ memo.rotation)
+    _enforce_grid_budget()
     c, inten = cap_and_intensity(c_sum[None], ci_sum[None], sd, np.array([[local.cap_ppm]]))
     return c[0], inten[0]
 
@@ -368,16 +441,18 @@ def ensemble_peaks(
     probe_axes_world: ArrayLike | None = None,
     params: FieldParams = CALIBRATION,
     tail_s: float | None = None,
-    lookup: str = "grid",
+    lookup: str = "direct",
 ) -> FloatArray:
     """Registered peaks ``(L, repetitions)`` ppm of each leak (alone) over one pose sequence.
 
     ``positions_world_m`` (N, 3), ``t_s`` (N,) as in :func:`simulator.passes.simulate_pass`;
     ``dt_s`` defaults to min(tau/20, 0.1 s). Repetitions differ by the seeded plume
     fluctuation only (the mean plume is the same); ``seed`` fixes all of them.
-    ``probe_axes_world`` (N, 3) optional; default surface-normal. ``lookup`` "grid"
-    (default) reads the field from the cached local grid (:class:`LocalGrid`, within
-    ~1 % of the direct evaluation), "direct" evaluates the puffs at every point.
+    ``probe_axes_world`` (N, 3) optional; default surface-normal. ``lookup``
+    "direct" (default) evaluates the puffs where the probe is; "grid" reads them from
+    the cached local grid (:class:`LocalGrid`, within ~1 % of the direct evaluation,
+    memory bounded), which pays only where one local configuration is passed along
+    the same local path many times (bench/bench_simulator.py).
     """
     if repetitions < 1:
         raise ValueError(f"repetitions: must be >= 1, got {repetitions!r}")

@@ -68,7 +68,7 @@ def test_ensemble_shapes_seeds_and_reach() -> None:
     assert a[0].std() > 0
     assert 0.01 < reach_m(up_hole(), XXS_H2) < 0.5
     assert detection_rate(a, 100.0).shape == (2,)
-    assert combined_peaks(pos, t, leaks, XXS_H2, 8, seed=3, lookup="grid") == pytest.approx(a[0], rel=1e-9)
+    assert combined_peaks(pos, t, leaks, XXS_H2, 8, seed=3) == pytest.approx(a[0], rel=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -111,3 +111,19 @@ def test_measured_grid_in_a_pass() -> None:
     pos = np.c_[np.linspace(-0.05, 0.05, 51), np.zeros(51), np.zeros(51)]
     r = simulate_pass(pos, (pos[:, 0] + 0.05) / 0.001, g, ASM_310)
     assert r.peak_ppm == pytest.approx(500.0, rel=0.05)
+
+
+def test_local_grid_memory_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The lazily filled grids drop their least recently used bricks to stay within the budget."""
+    import simulator.ensemble as ens
+
+    monkeypatch.setattr(ens, "GRID_MEMORY_BUDGET_BYTES", 40 * ens._BRICK_BYTES)
+    ens._grids.clear()
+    pos, t = zenith_line(0.02)
+    for dz in (0.0, 0.002, 0.004):
+        ensemble_peaks(pos + np.array([0.0, 0.0, dz]), t, [up_hole()], XXS_H2, 2, seed=1, lookup="grid")
+        assert ens.grid_cache_nbytes() <= 40 * ens._BRICK_BYTES
+    grid = ensemble_peaks(pos, t, [up_hole()], XXS_H2, 2, seed=1, lookup="grid")
+    direct = ensemble_peaks(pos, t, [up_hole()], XXS_H2, 2, seed=1, lookup="direct")
+    assert grid == pytest.approx(direct, rel=0.02)
+    ens._grids.clear()
