@@ -7,7 +7,9 @@ Prints the stage times the pipeline reports, the end-to-end median of ``--repeat
 runs, poses, transit length and peak memory; with ``--lkh N`` it compares the
 order's transit length at N fittings with an LKH-3 tour (the optional ``elkai``
 package, not a runtime dependency: ``pip install elkai``); with ``--verify N`` it
-times the verification of that plan. Figures go to stdout; nothing is asserted.
+times the verification of that plan and, separately, its verify-and-repair
+(:mod:`planner.repair`, the CLI's and API's default): the plan times are planning
+alone (``repair=False``). Figures go to stdout; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ def _one(n: int, verify: bool) -> dict[str, object]:
     stages: list[str] = []
     layout = layout_from_data(electrolyzer(n, seed=1))
     t0 = time.perf_counter()
-    plan = plan_layout(layout, builtin_catalog(), PlanOptions(), progress=stages.append)
+    plan = plan_layout(layout, builtin_catalog(), PlanOptions(repair=False), progress=stages.append)
     t_plan = time.perf_counter() - t0
     out: dict[str, object] = {
         "fittings": n,
@@ -53,6 +55,14 @@ def _one(n: int, verify: bool) -> dict[str, object]:
         out["verify_s"] = round(time.perf_counter() - t1, 2)
         out["verify_sites"] = report.stats.get("sites")
         out["verify_simulated"] = report.stats.get("simulated")
+        from planner.pipeline import prepare
+        from planner.repair import repair_plan
+
+        t2 = time.perf_counter()
+        resolved, world = prepare(layout, builtin_catalog())
+        repaired = repair_plan(plan, resolved, world, builtin_catalog(), PlanOptions(), progress=stages.append)
+        out["repair_s"] = round(time.perf_counter() - t2, 2)
+        out["repair_verified"] = repaired.verified
     out["max_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     return out
 
@@ -132,7 +142,7 @@ def main() -> int:
     if args.child:
         print(json.dumps(_one(args.child, args.child_verify)))
         return 0
-    print("fittings  components  plan median (s)  runs (s)            poses    transit (m)  max RSS (MB)  verify (s)")
+    print("fittings  components  plan median (s)  runs (s)            poses    transit (m)  max RSS (MB)  verify (s)  repair (s)")
     for n in args.sizes:
         runs = []
         last: dict[str, object] = {}
@@ -145,7 +155,7 @@ def main() -> int:
         med = statistics.median(runs)
         print(
             f"{n:>8}  {last['components']:>10}  {med:>15.2f}  {', '.join(f'{x:.2f}' for x in runs):<18}  {last['poses']:>7}  "
-            f"{last['transit_m']:>11}  {last['max_rss_mb']:>12}  {last.get('verify_s', '-'):>10}"
+            f"{last['transit_m']:>11}  {last['max_rss_mb']:>12}  {last.get('verify_s', '-'):>10}  {last.get('repair_s', '-'):>10}"
         )
         for line in last["stages"]:  # type: ignore[union-attr]
             print(f"          {line}")

@@ -268,8 +268,13 @@ class _Repairer:
                 max(self.floor_m_s, v_now - SPEED_TOL_M_S),
                 SPEED_TOL_M_S,
             )
-            # 0.1 mm/s steps, rounded down (slower reads no less).
-            v = max(self.floor_m_s, float(np.floor(v * 1e4)) / 1e4) if margin >= self.target else self.floor_m_s
+            if margin >= self.target:
+                # In 0.1 mm/s steps where that still clears (the margin is not strictly monotone in speed).
+                v_round = max(self.floor_m_s, float(np.floor(v * 1e4)) / 1e4)
+                if v_round < v and worst(self.edits.with_speed(segments, v_round, self.speed)) >= self.target:
+                    v = v_round
+            else:
+                v = self.floor_m_s
         else:
             v, margin = self.floor_m_s, worst(self.edits.with_speed(segments, self.floor_m_s, self.speed))
         trial = self.edits.with_speed(segments, v, self.speed)
