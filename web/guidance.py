@@ -29,7 +29,7 @@ from planner.errors import InputError
 from planner.model import FittingSpec, PipeSpec
 from web.leaks import LeakPlace, virtual_leak
 from web.live import LiveReading
-from web.scene import KIND_COLOURS, PreparedPlan
+from web.scene import CIRCLE_COLOUR, KIND_COLOURS, PreparedPlan, WindowDetail, window_detail, window_of
 
 if TYPE_CHECKING:
     from web.viewer import ViewerHub
@@ -37,8 +37,7 @@ if TYPE_CHECKING:
 TICK_HZ = 25.0
 CHART_SAMPLES = 750
 """Bounded chart buffer: 30 s at 25 Hz."""
-MAX_AXES = 20_000
-"""The batched pose node shows every k-th pose beyond this many (clicks map back to the pose)."""
+PIPE_COLOUR = (185, 190, 200)
 SPEED_TOLERANCE = 1.05
 TIME_FACTORS = ("1", "2", "5", "10", "20")
 PLAYBACK_SPEEDS = ("planned", "chosen")
@@ -69,7 +68,7 @@ class GuidanceSession:
         self.buffer: deque[tuple[float, float, float]] = deque(maxlen=CHART_SAMPLES)
         self.nodes: dict[str, Any] = {}
         self._last_panel = 0.0
-        self._stride = 1
+        self.window: WindowDetail | None = None
         self._build_gui()
 
     # --- GUI -------------------------------------------------------------------------
@@ -171,7 +170,6 @@ class GuidanceSession:
             self.detected_at = None
             self.leak_label = "none"
             n = prepared.n_poses
-            self._stride = max(1, -(-n // MAX_AXES))
             self.pose_slider.max = max(n - 1, 1)
             self.pose_slider.value = 0  # type: ignore[misc]  # viser's setter (mypy cannot see asymmetric properties)
             self._draw(prepared)
@@ -183,10 +181,22 @@ class GuidanceSession:
         for node in reversed(list(self.nodes.values())):  # children (added later) first
             node.remove()
         self.nodes = {}
+        self.window = None
         with self.client.atomic():
-            if len(p.pipe_faces):
-                self.nodes["pipes"] = scene.add_mesh_simple(
-                    "/components/pipes", p.pipe_vertices, p.pipe_faces, color=(185, 190, 200)
+            if len(p.pipes.positions):
+                self.nodes["pipes"] = scene.add_batched_meshes_simple(
+                    "/components/pipes",
+                    p.pipes.vertices,
+                    p.pipes.faces,
+                    p.pipes.wxyzs,
+                    p.pipes.positions,
+                    batched_scales=p.pipes.scales,
+                    batched_colors=PIPE_COLOUR,
+                    lod="off",
+                )
+            if len(p.bent_pipe_faces):
+                self.nodes["bent_pipes"] = scene.add_mesh_simple(
+                    "/components/bent_pipes", p.bent_pipe_vertices, p.bent_pipe_faces, color=PIPE_COLOUR
                 )
             for k, batch in enumerate(p.fittings):
                 self.nodes[f"fittings{k}"] = scene.add_batched_meshes_simple(
@@ -197,17 +207,26 @@ class GuidanceSession:
                     batch.positions,
                     batched_colors=(200, 165, 90),
                 )
-            if len(p.circle_segments):
-                self.nodes["circles"] = scene.add_line_segments(
-                    "/sealing_circles", p.circle_segments, (230, 30, 30), thickness=2.5, thickness_units="screen"
+            if len(p.circle_centres):
+                self.nodes["circle_points"] = scene.add_point_cloud(
+                    "/sealing_circles/all",
+                    p.circle_centres,
+                    CIRCLE_COLOUR,
+                    point_size=0.004,
+                    point_shape="circle",
                 )
-            if len(p.path_segments):
-                self.nodes["path"] = scene.add_line_segments(
-                    "/trajectory", p.path_segments, p.kind_colours, thickness=2.0, thickness_units="screen"
+            speed = self.colour_by.value == "speed"
+            for k, chunk in enumerate(p.chunks):
+                self.nodes[f"chunk{k}"] = scene.add_line_segments(
+                    f"/trajectory/{k}",
+                    chunk.segments,
+                    chunk.speed_colours if speed else chunk.kind_colours,
+                    thickness=2.0,
+                    thickness_units="screen",
                 )
-            shown = np.arange(0, p.n_poses, self._stride)
+            shown = np.arange(0, p.n_poses, p.axes_stride)
             axes = scene.add_batched_axes(
-                "/poses",
+                "/poses/all",
                 p.plan.wxyz[shown],
                 p.plan.positions_world_m[shown],
                 axes_length=min(0.006, p.extent_m / 150),
@@ -218,16 +237,69 @@ class GuidanceSession:
             probe = scene.add_frame("/probe", show_axes=True, axes_length=0.02, axes_radius=0.0012, origin_radius=0.003)
             self.nodes["probe"] = probe
             self.nodes["probe_body"] = scene.add_icosphere("/probe/tip", radius=0.0035, color=(20, 200, 60))
+            self._update_window()
             self.client.camera.look_at = tuple(p.centre_m)
             self.client.camera.position = tuple(p.centre_m + np.array([0.35, -0.55, 0.35]) * p.extent_m)
             self.client.camera.up_direction = (0.0, 0.0, 1.0)
 
+    def _update_window(self) -> None:
+        """Show the chunks around the current pose at full resolution (every segment, pose and sealing circle)."""
+        p = self.prepared
+        if p is None or p.n_poses < 2:
+            return
+        chunks = window_of(self.index, p.n_poses)
+        if self.window is not None and self.window.chunks == chunks:
+            return
+        old = self.window.chunks if self.window is not None else range(0)
+        detail = window_detail(p, self.index)
+        scene = self.client.scene
+        with self.client.atomic():
+            for k in old:
+                if k not in chunks:
+                    self.nodes[f"chunk{k}"].visible = True
+            for k in chunks:
+                self.nodes[f"chunk{k}"].visible = False
+            for key in ("detail_path", "detail_circles", "detail_poses"):
+                node = self.nodes.pop(key, None)
+                if node is not None:
+                    node.remove()
+            if len(detail.segments):
+                speed = self.colour_by.value == "speed"
+                self.nodes["detail_path"] = scene.add_line_segments(
+                    "/trajectory/detail",
+                    detail.segments,
+                    detail.speed_colours if speed else detail.kind_colours,
+                    thickness=2.0,
+                    thickness_units="screen",
+                )
+            if len(detail.circles):
+                self.nodes["detail_circles"] = scene.add_line_segments(
+                    "/sealing_circles/near", detail.circles, CIRCLE_COLOUR, thickness=2.5, thickness_units="screen"
+                )
+            axes = scene.add_batched_axes(
+                "/poses/near",
+                detail.pose_wxyzs,
+                detail.pose_positions,
+                axes_length=min(0.006, p.extent_m / 150),
+                axes_radius=min(0.0004, p.extent_m / 2000),
+            )
+            axes.on_click(self._near_pose_clicked)
+            self.nodes["detail_poses"] = axes
+        self.window = detail
+
     def _colour_path(self) -> None:
         p = self.prepared
-        path = self.nodes.get("path")
-        if p is None or path is None:
+        if p is None:
             return
-        path.colors = p.speed_colours if self.colour_by.value == "speed" else p.kind_colours
+        speed = self.colour_by.value == "speed"
+        with self.client.atomic():
+            for k, chunk in enumerate(p.chunks):
+                node = self.nodes.get(f"chunk{k}")
+                if node is not None:
+                    node.colors = chunk.speed_colours if speed else chunk.kind_colours
+            detail = self.nodes.get("detail_path")
+            if detail is not None and self.window is not None:
+                detail.colors = self.window.speed_colours if speed else self.window.kind_colours
 
     # --- stepping and playback -------------------------------------------------------------
 
@@ -261,10 +333,16 @@ class GuidanceSession:
             self.go_to(int(self.pose_slider.value))
 
     def _pose_clicked(self, event: Any) -> None:
-        if event.instance_index is not None:
+        if event.instance_index is not None and self.prepared is not None:
             self.playing = False
             self.play_button.label = "Play"
-            self.go_to(int(event.instance_index) * self._stride)
+            self.go_to(int(event.instance_index) * self.prepared.axes_stride)
+
+    def _near_pose_clicked(self, event: Any) -> None:
+        if event.instance_index is not None and self.window is not None:
+            self.playing = False
+            self.play_button.label = "Play"
+            self.go_to(self.window.start + int(event.instance_index))
 
     def toggle_play(self) -> None:
         with self.lock:
@@ -287,6 +365,7 @@ class GuidanceSession:
         if probe is not None:
             probe.position = tuple(self.position)
             probe.wxyz = tuple(p.plan.wxyz[self.index])
+        self._update_window()
 
     def _advance(self, dt_sim: float) -> None:
         """Move the cursor by ``dt_sim`` simulated seconds; sets the probe pose, speed and index."""
@@ -320,6 +399,7 @@ class GuidanceSession:
         if probe is not None:
             probe.position = tuple(self.position)
             probe.wxyz = tuple(plan.wxyz[j if f > 0.5 else i])
+        self._update_window()
         if done:
             self.playing = False
             self.play_button.label = "Play"
@@ -357,8 +437,7 @@ class GuidanceSession:
             return typed
         comp = p.plan.component_of_pose[self.index]
         if comp is None:  # a transit: the nearest component on the way
-            later = [c for c in p.plan.component_of_pose[self.index :] if c is not None]
-            comp = later[0] if later else None
+            comp = next((c for c in p.plan.component_of_pose[self.index :] if c is not None), None)
         return comp
 
     def _fill_features(self) -> None:
@@ -459,6 +538,7 @@ class GuidanceSession:
                 probe = self.nodes.get("probe")
                 if probe is not None:
                     probe.position = tuple(self.position)
+                self._update_window()
             elif self.playing:
                 self._advance(dt_sim)
             else:
