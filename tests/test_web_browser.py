@@ -39,8 +39,8 @@ CHROMIUM_ARGS = [
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    """A real uvicorn server on a free loopback port, on a fresh seeded SQLite database."""
+def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Any]]:
+    """A real uvicorn server on a free loopback port, on a fresh seeded SQLite database: its address and its app."""
     import uvicorn
 
     from server.app import create_app
@@ -65,9 +65,15 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
             break
         except OSError:
             time.sleep(0.1)
-    yield base
+    yield base, app
     uv.should_exit = True
     thread.join(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def server(served: tuple[str, Any]) -> str:
+    """The address of the real server."""
+    return str(served[0])
 
 
 @pytest.fixture(scope="module")
@@ -237,3 +243,87 @@ def test_two_browsers_keep_their_own_guidance_state(server: str, browser: Any) -
     finally:
         for c in contexts:
             c.close()
+
+
+def _bend_layout(server: str) -> int:
+    layouts = [x for x in api(server, "GET", "/api/layouts") if x["name"].startswith("paper validation case 2")]
+    if layouts:
+        return int(layouts[0]["id"])
+    return int(api(server, "POST", "/api/layouts", json.loads((EXAMPLES / "paper-bend.json").read_text()))["id"])
+
+
+def test_two_tabs_opened_together_each_open_their_own_plan(server: str, browser: Any) -> None:
+    """Tabs share cookies and storage; the plan travels in each tab's own page address."""
+    layout_id = _bend_layout(server)
+    plans = [api(server, "POST", "/api/plans", {"layout_id": layout_id, "sensor": s}) for s in ("ASM-310", "XXS-H2")]
+    context = browser.new_context(viewport={"width": 1200, "height": 900})
+    try:
+        tabs = [context.new_page() for _ in plans]
+        for tab, plan in zip(tabs, plans, strict=True):
+            tab.set_default_timeout(60_000)
+            tab.goto(f"{server}/viewer/?plan={plan['id']}", wait_until="commit")  # both load at once
+        for tab, plan in zip(tabs, plans, strict=True):
+            assert f"/viewer/plans/{plan['id']}/" in tab.url
+            tab.get_by_text(f"Sensor {plan['sensor']}").wait_for()
+            tab.get_by_text(f"Pose 1 of {len(plan['plan']['poses'])}").wait_for()
+        tabs[0].get_by_role("button", name="Next").click()
+        tabs[0].get_by_text(f"Pose 2 of {len(plans[0]['plan']['poses'])}").wait_for()
+        assert tabs[1].get_by_text("Sensor ASM-310").count() == 0
+    finally:
+        context.close()
+
+
+def _session_of(app: Any, plan_id: int) -> Any:
+    hub = app.state.viewer_hub
+    with hub._lock:  # the test reads the hub's own table of sessions
+        sessions = [s for s in hub.sessions.values() if s.prepared is not None and s.prepared.plan_id == plan_id]
+    assert len(sessions) == 1
+    return sessions[0]
+
+
+def _probe_at(session: Any, position: Any) -> bool:
+    import numpy as np
+
+    probe = session.nodes["probe"]
+    return bool(np.allclose(np.asarray(probe.position, dtype=float), np.asarray(position, dtype=float), atol=1e-6))
+
+
+def test_a_large_generated_plant_loads_and_steps(served: tuple[str, Any], page: Any) -> None:
+    """800 fittings (the bench covers 5,000): the scene loads, steps pose by pose and jumps far along the path."""
+    from planner.examples import electrolyzer
+    from web.scene import CHUNK_POSES
+
+    server, app = served
+    layout_id = api(server, "POST", "/api/layouts", electrolyzer(800, seed=1))["id"]
+    plan = api(server, "POST", "/api/plans", {"layout_id": layout_id})
+    poses = plan["plan"]["poses"]
+    n = len(poses)
+    assert n > 10 * CHUNK_POSES
+
+    page.goto(f"{server}/viewer/plans/{plan['id']}/")
+    page.get_by_text(f"Pose 1 of {n}").wait_for(timeout=120_000)
+    session = _session_of(app, plan["id"])
+    assert _probe_at(session, poses[0]["position"])
+    assert session.nodes["detail_path"] is not None and session.nodes["chunk0"].visible is False
+
+    page.get_by_role("button", name="Next").click()
+    page.get_by_text(f"Pose 2 of {n}").wait_for()
+    assert _probe_at(session, poses[1]["position"])
+    page.keyboard.press("ArrowRight")
+    page.get_by_text(f"Pose 3 of {n}").wait_for()
+    assert _probe_at(session, poses[2]["position"])
+
+    # Far along the path: the probe is there, and the full-resolution window moved with it.
+    far = n // 2
+    pose_box = gui_input(page, "Pose")
+    pose_box.fill(str(far))
+    pose_box.press("Enter")
+    page.get_by_text(f"Pose {far + 1} of {n}").wait_for()
+    assert _probe_at(session, poses[far]["position"])
+    assert session.window.start <= far <= session.window.stop
+    assert session.nodes["chunk0"].visible is True and session.nodes[f"chunk{far // CHUNK_POSES}"].visible is False
+    page.get_by_text(f"Component: {poses[far]['component_id'] or 'transit'}").wait_for()
+    page.get_by_role("button", name="Previous").click()
+    page.get_by_text(f"Pose {far} of {n}").wait_for()
+    assert _probe_at(session, poses[far - 1]["position"])
+    shot(page, "viewer-large", full_page=False)

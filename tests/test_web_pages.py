@@ -21,8 +21,14 @@ def test_docs_and_pages_reference_no_external_host(make_api_client: Callable[...
     assert client.get("/openapi.json").json()["paths"]["/api/layouts"]["post"]["requestBody"]["content"]["multipart/form-data"]
 
 
-def test_viewer_page_is_the_viser_client_and_remembers_the_plan(make_api_client: Callable[..., Any]) -> None:
+def test_viewer_page_is_the_viser_client_and_each_plan_has_its_own_address(make_api_client: Callable[..., Any]) -> None:
+    """viser's client opens its websocket on its page's path: the plan in the path reaches the relay of that tab only."""
     client = make_api_client()
-    r = client.get("/viewer/", params={"plan": 3})
+    r = client.get("/viewer/", params={"plan": 3}, follow_redirects=False)
+    assert r.status_code == 307 and r.headers["location"] == "/viewer/plans/3/"
+    r = client.get("/viewer/plans/3/")
     assert r.status_code == 200 and "<title>Viser</title>" in r.text
-    assert "sniffpath_viewer_plan=3" in r.headers["set-cookie"]
+    assert "set-cookie" not in r.headers
+    assert client.get("/viewer/").status_code == 200
+    r = client.get("/viewer/plans/0/")
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "path.plan_id"

@@ -7,18 +7,23 @@ websocket so one port serves everything. The hub keeps one
 GUI), prepared plans shared between them, and one thread that ticks every session
 at :data:`web.guidance.TICK_HZ`.
 
-The plan a browser opens comes from ``/viewer/?plan=ID``: the page sets a cookie
-that the relayed websocket carries, and the relay passes it to viser as the
-query of its upstream connection.
+The plan a browser opens comes from its page, ``/viewer/plans/ID/``: viser's
+client opens its websocket on the page's own path, so the relay of that browser
+knows the plan. viser tells the hub of a new browser (``on_client_connect``) but
+not which connection it came on, so the relays let one browser at a time through
+the gate between opening its upstream connection and viser announcing it
+(:meth:`ViewerHub.expect_client`): the client viser announces then is that
+browser, whatever other tabs or browsers do meanwhile.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import threading
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from urllib.parse import parse_qs, urlsplit
 
 import viser
 
@@ -33,6 +38,16 @@ VISER_INDEX = Path(viser.__file__).resolve().parent / "client" / "build" / "inde
 """The built viser client (one self-contained page, shipped in the wheel)."""
 
 
+@dataclass
+class ClientClaim:
+    """A relayed browser waiting for viser to announce it: the plan it asked for, and its client id once known."""
+
+    plan_id: int | None
+    loop: asyncio.AbstractEventLoop
+    announced: asyncio.Event = field(default_factory=asyncio.Event)
+    client_id: int | None = None
+
+
 class ViewerHub:
     """The viser server with a guidance session per connected browser."""
 
@@ -41,6 +56,9 @@ class ViewerHub:
         self.plans = PlanCache(database)
         self.sessions: dict[int, GuidanceSession] = {}
         self._lock = threading.Lock()
+        self._pending: ClientClaim | None = None
+        self.connect_gate = asyncio.Lock()
+        """Held by a relay from opening its upstream connection until viser announces the client (or a timeout)."""
         self.server = viser.ViserServer(host=host, port=0, label="SniffPath guidance", verbose=False)
         self.server.gui.configure_theme(show_share_button=False, show_logo=False)
         self.server.scene.set_up_direction("+z")
@@ -59,18 +77,32 @@ class ViewerHub:
         """Stored plans for the dropdown, newest first: ``"ID: name"``."""
         return tuple(f"{s.id}: {s.name}" for s in reversed(documents.list_plans(self.database)))
 
-    def _requested_plan(self, client: viser.ClientHandle) -> int | None:
-        try:  # the relay put ?plan=ID on the upstream connection (viser keeps its connections privately)
-            connection = self.server._websock_server._live_connections[client.client_id]
-            query = parse_qs(urlsplit(connection.request.path).query)  # type: ignore[union-attr]
-            return int(query["plan"][0])
-        except (AttributeError, KeyError, IndexError, ValueError, TypeError):
-            return None
+    def expect_client(self, plan_id: int | None) -> ClientClaim:
+        """The next client viser announces asked for ``plan_id`` (call while holding :attr:`connect_gate`)."""
+        claim = ClientClaim(plan_id, asyncio.get_running_loop())
+        with self._lock:
+            self._pending = claim
+        return claim
+
+    def forget(self, claim: ClientClaim) -> None:
+        """Stop waiting for ``claim`` (announced or timed out)."""
+        with self._lock:
+            if self._pending is claim:
+                self._pending = None
+
+    def _claim_of(self, client: viser.ClientHandle) -> ClientClaim | None:
+        with self._lock:
+            claim, self._pending = self._pending, None
+        if claim is not None:
+            claim.client_id = client.client_id
+            claim.loop.call_soon_threadsafe(claim.announced.set)
+        return claim
 
     def _connected(self, client: viser.ClientHandle) -> None:
+        claim = self._claim_of(client)
         try:
             session = GuidanceSession(self, client)
-            plan_id = self._requested_plan(client)
+            plan_id = claim.plan_id if claim is not None else None
             if plan_id is not None:
                 session.select_plan(plan_id)
         except Exception:

@@ -35,7 +35,7 @@ async function refreshPlans() {
       el("td", {}, `${fmt(p.inspection_length_m, 2)} m / ${fmt(p.transit_length_m, 2)} m`),
       el("td", {},
         el("button", { class: "secondary verify", onclick: () => verify(p.id) }, "Verify"), " ",
-        el("a", { class: "button secondary", href: `/viewer/?plan=${p.id}`, target: "_blank" }, "Open in viewer"), " ",
+        el("a", { class: "button secondary", href: `/viewer/plans/${p.id}/`, target: "_blank" }, "Open in viewer"), " ",
         el("button", { class: "danger", onclick: () => deletePlan(p.id) }, "Delete"))));
   }
   const sel = $("export-plan");
