@@ -87,6 +87,8 @@ def check_options(options: PlanOptions) -> None:
         problems.append(Problem("strategy", f"must be one of {', '.join(STRATEGIES)}, got {options.strategy!r}"))
     if not np.isfinite(options.required_margin) or options.required_margin <= 0:
         problems.append(Problem("required_margin", f"must be > 0, got {options.required_margin!r}"))
+    if not np.isfinite(options.speed_floor_m_s) or options.speed_floor_m_s <= 0:
+        problems.append(Problem("speed_floor_m_s", f"must be > 0, got {options.speed_floor_m_s!r}"))
     if options.repair_rounds < 1:
         problems.append(Problem("repair_rounds", f"must be at least 1, got {options.repair_rounds}"))
     if options.repair_max_dwell_s is not None and not (

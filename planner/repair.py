@@ -9,7 +9,7 @@ SM_kons misses the required margin has its inspecting segments repaired, in roun
    (:func:`rules.velocity.max_speed_for_margin`) over the site's field along the
    re-timed inspection — monotone, a segment never gets faster than it was;
 2. hold still: where even the floor is not enough, the segment runs at the floor
-   and a dwell is held at its pose nearest the site, the shortest that clears the
+   and a dwell is held at its pose nearest the worst-case leak, the shortest that clears the
    margin (bisection up to ``repair_max_dwell_s``, by default three T90, when a held
    reading has all but reached its static value);
 3. give up: what neither lifts keeps the planner's speeds, and the plan records a
@@ -175,6 +175,14 @@ def _where(r: FeatureResult) -> str:
     return f"the {r.worst_direction_deg:.0f}° {r.worst_geometry}" if r.worst_geometry else "the worst direction"
 
 
+def _worst_leak_m(site: Site, result: FeatureResult) -> FloatArray:
+    """Where the site's worst-case leak comes out ``(3,)``: the leak of the result's direction and geometry."""
+    for leak, deg in zip(site.leaks, site.directions_deg, strict=True):
+        if leak.geometry == result.worst_geometry and deg == result.worst_direction_deg:
+            return np.asarray(leak.position_world_m, dtype=np.float64)
+    return site.centre_world_m
+
+
 def _segment_label(s: Segment, is_pipe: bool) -> str:
     if is_pipe:
         return f"{s.component_id} {s.feature_id}"
@@ -282,11 +290,12 @@ class _Repairer:
             self._mark(segments, sites)
             self.edits = trial
             return "slowed"
-        # Even the floor is not enough: hold still at the pose nearest each site that still fails.
+        # Even the floor is not enough: hold still at the pose nearest the worst leak of each site that still fails.
         for site in sites:
-            if self.evaluate(site, trial).worst_sm_kons >= self.target:
+            at_floor = self.evaluate(site, trial)
+            if at_floor.worst_sm_kons >= self.target:
                 continue
-            pose = self._nearest_pose(site, segments)
+            pose = self._nearest_pose(_worst_leak_m(site, at_floor), segments)
             hold = self._least_hold(site, trial, pose)
             if hold is None:
                 best = self.evaluate(site, trial.with_dwell(pose, self.max_dwell_s)).worst_sm_kons
@@ -317,9 +326,10 @@ class _Repairer:
         for k in segments:
             self.changed_by.setdefault(k, self.key(sites[0]))
 
-    def _nearest_pose(self, site: Site, segments: list[int]) -> int:
+    def _nearest_pose(self, point_m: FloatArray, segments: list[int]) -> int:
+        """The planned pose of these segments nearest ``point_m`` ``(3,)``."""
         idx = np.concatenate([np.arange(self.plan.segments[k].pose_start, self.plan.segments[k].pose_stop) for k in segments])
-        d = np.linalg.norm(self.plan.positions_world_m[idx] - site.centre_world_m, axis=1)
+        d = np.linalg.norm(self.plan.positions_world_m[idx] - point_m, axis=1)
         return int(idx[int(np.argmin(d))])
 
     def _least_hold(self, site: Site, edits: _Edits, pose: int) -> float | None:
@@ -343,6 +353,8 @@ class _Repairer:
         out = []
         for k, key in sorted(self.changed_by.items()):
             s = self.plan.segments[k]
+            if self.speed(k) >= s.v_max_m_s:
+                continue  # already at the floor: its dwell says the rest
             first, now = self.first_failure[key], self.results[key]
             pipe = key[0] in self.pipes
             at = _where(first) if pipe else f"{key[1]}'s {_where(first)[4:]}"
@@ -353,9 +365,10 @@ class _Repairer:
         for pose, key in sorted(self.dwell_by.items()):
             first, now = self.first_failure[key], self.results[key]
             p_mm = ", ".join(f"{x * 1000:.0f}" for x in self.plan.positions_world_m[pose])
+            v = self.speed(int(self.plan.segment_of_pose[pose]))
             out.append(
-                f"{key[0]} {key[1]}: {self.edits.dwell_s[pose]:.2f} s dwell at ({p_mm}) mm, the pose nearest the site, "
-                f"as {_mm_s(self.floor_m_s)} mm/s alone is not enough for SM_kons ≥ {req:g} at {_where(first)} "
+                f"{key[0]} {key[1]}: {self.edits.dwell_s[pose]:.2f} s dwell at ({p_mm}) mm, the pose nearest the leak, "
+                f"as {_mm_s(v)} mm/s alone is not enough for SM_kons ≥ {req:g} at {_where(first)} "
                 f"({first.worst_sm_kons:.2f} → {now.worst_sm_kons:.2f})"
             )
         for key, why in self.gave_up.items():

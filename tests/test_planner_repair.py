@@ -150,6 +150,27 @@ def test_an_edit_changes_what_it_says_and_nothing_else() -> None:
     assert [x.kind for x in out.segments if x.kind != "dwell"] == [*kinds[: s.index + 1], s.kind, *kinds[s.index + 1 :]]
 
 
+def test_where_slowing_down_is_not_allowed_the_repair_holds_a_dwell(margin: float) -> None:
+    # A floor above every table speed: no segment may get slower, so only dwells can repair.
+    options = PlanOptions(required_margin=margin, speed_floor_m_s=0.03)
+    plan = plan_layout(bend(), CATALOG, options)
+    raw = plan_layout(bend(), CATALOG, replace(options, repair=False))
+    assert not check(raw, margin).verified and check(plan, margin).verified
+    assert {k: set(v) for k, v in _by_feature(plan).items()} == {k: set(v) for k, v in _by_feature(raw).items()}
+    dwells = [s for s in plan.segments if s.kind == "dwell"]
+    assert len(dwells) > sum(s.kind == "dwell" for s in raw.segments)
+    for d in dwells:
+        i = d.pose_start
+        assert d.pose_stop == i + 1 and plan.v_m_s[i] == 0.0 and d.duration_s > 0
+        np.testing.assert_array_equal(plan.positions_world_m[i], plan.positions_world_m[i - 1])
+        assert plan.segments[d.index - 1].component_id == d.component_id == plan.segments[d.index + 1].component_id
+        assert any(
+            w.startswith(f"{d.component_id} {d.feature_id}:" if d.feature_id else d.component_id) and "s dwell at" in w
+            for w in plan.warnings
+        )
+    assert plan.totals()["duration_s"] == pytest.approx(raw.totals()["duration_s"] + sum(d.duration_s for d in dwells))
+
+
 def test_a_verified_plan_is_left_as_it_is(plans: dict[str, Plan], margin: float) -> None:
     # Repairing the repaired plan again changes nothing.
     layout, world = prepare(bend(), CATALOG)
@@ -192,6 +213,8 @@ def test_an_impossible_margin_is_not_repaired_named_and_the_loop_ends() -> None:
 def test_options_are_checked() -> None:
     with pytest.raises(InputError, match="repair_rounds: must be at least 1, got 0"):
         plan_layout(bend(), CATALOG, PlanOptions(repair_rounds=0))
+    with pytest.raises(InputError, match="speed_floor_m_s: must be > 0, got 0"):
+        plan_layout(bend(), CATALOG, PlanOptions(speed_floor_m_s=0.0))
     with pytest.raises(InputError, match="repair_max_dwell_s: must be > 0"):
         plan_layout(bend(), CATALOG, PlanOptions(repair_max_dwell_s=-1.0))
 

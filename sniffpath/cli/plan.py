@@ -39,6 +39,12 @@ def add_plan_options(p: argparse.ArgumentParser) -> None:
         help="keep the planned speeds: do not verify the plan and slow down (or dwell at) what misses --margin",
     )
     p.add_argument("--repair-rounds", type=int, default=4, help="at most this many verify-and-repair rounds (default 4)")
+    p.add_argument(
+        "--speed-floor-mm-s",
+        type=float,
+        default=5.0,
+        help="slowest inspection speed, mm/s (default 5): below it a segment holds a dwell instead",
+    )
     add_catalog_options(p)
 
 
@@ -52,6 +58,8 @@ def plan_options_from(args: argparse.Namespace) -> object:
             raise CliError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
     if not args.probe_length_mm > 0:
         raise CliError(f"--probe-length-mm must be > 0, got {args.probe_length_mm}")
+    if not args.speed_floor_mm_s > 0:
+        raise CliError(f"--speed-floor-mm-s must be > 0, got {args.speed_floor_mm_s}")
     if args.repair_rounds < 1:
         raise CliError(f"--repair-rounds must be at least 1, got {args.repair_rounds}")
     return PlanOptions(
@@ -59,6 +67,7 @@ def plan_options_from(args: argparse.Namespace) -> object:
         min_rate_mln_min=args.min_rate,
         strategy=args.strategy,
         required_margin=args.margin,
+        speed_floor_m_s=args.speed_floor_mm_s / 1000.0,
         repair=not args.no_repair,
         repair_rounds=args.repair_rounds,
         generation=GenerationOptions(
