@@ -16,7 +16,7 @@ from fastapi import APIRouter, FastAPI
 from db.engine import connect
 from server.errors import install_error_handlers
 from server.hardening import install_hardening
-from server.routers import exports, fitting_types, layouts, meshes, plans, sealing_features, sensor_profiles, simulate
+from server.routers import exports, fitting_types, layouts, meshes, plan_jobs, plans, sealing_features, sensor_profiles, simulate
 from server.routers.pages import install_pages
 from server.routers.viewer import install_viewer, stop_viewer
 from sniffpath import __version__
@@ -30,6 +30,7 @@ API_ROUTERS: tuple[APIRouter, ...] = (
     exports.router,
     layouts.router,
     plans.router,
+    plan_jobs.router,
     simulate.router,
 )
 
@@ -43,6 +44,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
         stop_viewer(app)
+        plan_jobs.stop_jobs(app)
         database.dispose()
 
     app = FastAPI(

@@ -45,6 +45,7 @@ WRITE_POLICY: tuple[tuple[str, str], ...] = (
     ("/api/sensor-profiles", "editor"),
     ("/api/layouts", "planner"),
     ("/api/plans", "planner"),
+    ("/api/plan-jobs", "planner"),
     ("/api/simulate", "planner"),
     ("/api/exports", "viewer"),
 )

@@ -138,6 +138,7 @@ def test_upload_plan_verify_and_download_an_export(server: str, page: Any, tmp_p
     page.click("#plan-button")
     page.get_by_text("Planned #").wait_for(timeout=180_000)
     assert page.locator("#plans tbody tr").count() == 1
+    assert "poses" in page.locator("#plan-progress").inner_text()  # the background job's progress lines
 
     page.click("#plans tbody tr >> nth=0 >> button.verify")
     page.locator("#verdict-plan").wait_for(timeout=120_000)

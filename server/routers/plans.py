@@ -12,18 +12,23 @@ per app. ``GET /api/plans/{id}/exports/{format}`` is the download of
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Path, Query, Request, Response, status
 
 from db import documents as repo
+from db.engine import Database
+from db.records import StoredDocument
 from planner.exports import FORMATS
 from planner.layout_io import layout_from_data
 from planner.plan import plan_from_dict, plan_to_dict
-from server.deps import DatabaseDep, PlannerDep
+from server.deps import DatabaseDep, PlannerDep, SettingsDep
+from server.limits import check_pose_count
 from server.routers import exports as export_router
 from server.schemas.common import ERROR_RESPONSES, RowId
 from server.schemas.plans import PlanCreate, PlanPublic, PlanSummaryPublic, plan_public, plan_summary
+from sniffpath.settings import Settings
 from web.catalog import catalog_of
 
 router = APIRouter(prefix="/plans", tags=["plans"], responses=ERROR_RESPONSES)
@@ -32,17 +37,34 @@ _verify_lock = threading.Lock()
 
 
 @router.post("", status_code=status.HTTP_201_CREATED)
-def create_plan(body: PlanCreate, db: DatabaseDep, _: PlannerDep) -> PlanPublic:
-    """Plan a stored layout and store the plan."""
-    from planner.pipeline import PlanOptions, plan_layout
+def create_plan(body: PlanCreate, db: DatabaseDep, settings: SettingsDep, _: PlannerDep) -> PlanPublic:
+    """Plan a stored layout within the request and store the plan (a large plant: ``POST /api/plan-jobs``)."""
+    return plan_public(plan_and_store(body, db, settings))
+
+
+def check_plan_request(body: PlanCreate, db: Database) -> tuple[StoredDocument, Any]:
+    """The stored layout and the planning options of ``body``: 404 / 422 with the field path before any planning."""
+    from planner.pipeline import PlanOptions, check_options, sensor_from
 
     stored_layout = repo.get_layout(db, body.layout_id)
-    layout_file = layout_from_data(stored_layout.document, f"layout {body.layout_id}")
-    catalog = catalog_of(db)
     options = PlanOptions(sensor=body.sensor, min_rate_mln_min=body.min_rate_mln_min, strategy=body.strategy)
-    plan = plan_layout(layout_file, catalog, options)
+    check_options(options)
+    sensor_from(catalog_of(db), body.sensor)
+    return stored_layout, options
+
+
+def plan_and_store(
+    body: PlanCreate, db: Database, settings: Settings, progress: Callable[[str], None] | None = None
+) -> StoredDocument:
+    """Plan the stored layout of ``body``; the plan is stored only if planning succeeded and is within the limits."""
+    from planner.pipeline import plan_layout
+
+    stored_layout, options = check_plan_request(body, db)
+    layout_file = layout_from_data(stored_layout.document, f"layout {body.layout_id}")
+    plan = plan_layout(layout_file, catalog_of(db), options, progress=progress or (lambda _: None))
+    check_pose_count(plan.n_poses, settings)
     name = body.name or f"{stored_layout.name} — {plan.sensor}, {plan.min_rate_mln_min:g} mln/min"
-    return plan_public(repo.create_plan(db, name, plan_to_dict(plan)))
+    return repo.create_plan(db, name, plan_to_dict(plan))
 
 
 @router.get("")

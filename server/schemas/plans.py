@@ -7,13 +7,13 @@ see :func:`planner.plan.plan_to_dict`).
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
 
 from db.records import StoredDocument
 from planner.layout import FiniteFloat
-from server.schemas.common import MAX_INT, NAME_PATTERN, StrictBody
+from server.schemas.common import MAX_INT, NAME_PATTERN, ProblemOut, StrictBody
 
 
 class PlanCreate(StrictBody):
@@ -76,3 +76,21 @@ def plan_summary(stored: StoredDocument) -> PlanSummaryPublic:
 
 def plan_public(stored: StoredDocument) -> PlanPublic:
     return PlanPublic(**plan_summary(stored).model_dump(), plan=stored.document)
+
+
+class PlanJobPublic(BaseModel):
+    """A planning job: its state, the pipeline's progress lines and, when done, the stored plan."""
+
+    id: str
+    status: Literal["queued", "running", "done", "failed"]
+    url: str = Field(description="Poll this address for the job's state.")
+    layout_id: int
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    elapsed_s: float = Field(description="Seconds since it started (until it finished), 0 while queued.")
+    progress: list[str] = Field(description="The pipeline's stages so far, oldest first.")
+    plan_id: int | None = Field(description="The stored plan, once done.")
+    plan_url: str | None
+    plan: PlanSummaryPublic | None = Field(description="The stored plan's summary, once done.")
+    error: list[ProblemOut] = Field(description="Why it failed (field paths as for POST /api/plans); empty otherwise.")

@@ -72,6 +72,8 @@ async function deletePlan(id) {
   catch (err) { showProblems($("plan-errors"), err); }
 }
 
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
 async function plan() {
   const button = $("plan-button");
   showProblems($("plan-errors"), null);
@@ -79,11 +81,27 @@ async function plan() {
   const body = { layout_id: Number($("layout").value), sensor: $("sensor").value, min_rate_mln_min: Number($("rate").value) };
   if ($("strategy").value) body.strategy = $("strategy").value;
   button.disabled = true;
-  $("plan-status").textContent = "Planning … (a plant of thousands of fittings takes a minute)";
-  const t0 = performance.now();
+  const progress = $("plan-progress");
+  progress.textContent = "";
+  progress.hidden = true;
+  $("plan-status").textContent = "Planning …";
   try {
-    const p = await api("POST", "/api/plans", body);
-    $("plan-status").textContent = `Planned #${p.id} in ${fmt((performance.now() - t0) / 1000, 1)} s: ${p.poses} poses, ${p.segments} segments, ${fmt(p.duration_s / 60, 1)} min.`;
+    // A background job (POST /api/plan-jobs): its progress lines show while the plan is made.
+    let job = await api("POST", "/api/plan-jobs", body);
+    while (job.status === "queued" || job.status === "running") {
+      $("plan-status").textContent = job.status === "queued" ? "Waiting for another plan to finish …" : `Planning … ${fmt(job.elapsed_s, 0)} s`;
+      if (job.progress.length) { progress.hidden = false; progress.textContent = job.progress.join("\n"); }
+      await sleep(500);
+      job = await api("GET", job.url);
+    }
+    if (job.progress.length) { progress.hidden = false; progress.textContent = job.progress.join("\n"); }
+    if (job.status === "failed") {
+      $("plan-status").textContent = "The plan was refused:";
+      showProblems($("plan-errors"), { problems: job.error });
+      return;
+    }
+    const p = job.plan;
+    $("plan-status").textContent = `Planned #${p.id} in ${fmt(job.elapsed_s, 1)} s: ${p.poses} poses, ${p.segments} segments, ${fmt(p.duration_s / 60, 1)} min.`;
     await refreshPlans();
     $("export-plan").value = p.id;
     updateExportLink();
