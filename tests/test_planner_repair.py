@@ -150,6 +150,25 @@ def test_an_edit_changes_what_it_says_and_nothing_else() -> None:
     assert [x.kind for x in out.segments if x.kind != "dwell"] == [*kinds[: s.index + 1], s.kind, *kinds[s.index + 1 :]]
 
 
+def test_the_loop_bookkeeping_is_what_verification_finds_and_repairs_stay_local(plans: dict[str, Plan], margin: float) -> None:
+    layout, world = prepare(bend(), CATALOG)
+    result = repair_plan(plans["raw"], layout, world, CATALOG, PlanOptions(required_margin=margin))
+    assert result.rounds >= 1
+    fresh = {(f.component_id, f.feature_id): f.worst_sm_kons for f in check(result.plan, margin).plan.features}
+    assert fresh.keys() == result.after.keys() == result.before.keys()
+    for key, value in fresh.items():
+        assert result.after[key] == pytest.approx(value, abs=1e-9), key
+    assert result.verified == all(v >= margin for v in fresh.values())
+    # Verification credits a site with its own component's poses only: components no repair touched read the same.
+    touched = {s.component_id for s in result.plan.segments if s.kind == "dwell"}
+    raw_speeds = _by_feature(plans["raw"])
+    touched |= {key[0] for key, v in _by_feature(result.plan).items() if min(v) < min(raw_speeds[key]) - 1e-12}
+    untouched = [k for k in fresh if k[0] not in touched]
+    assert untouched and touched
+    for key in untouched:
+        assert fresh[key] == pytest.approx(result.before[key], abs=1e-9), key
+
+
 def test_where_slowing_down_is_not_allowed_the_repair_holds_a_dwell(margin: float) -> None:
     # A floor above every table speed: no segment may get slower, so only dwells can repair.
     options = PlanOptions(required_margin=margin, speed_floor_m_s=0.03)
