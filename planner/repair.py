@@ -8,11 +8,15 @@ SM_kons misses the required margin has its inspecting segments repaired, in roun
    at which the site's own worst case clears the margin, found by bisection
    (:func:`rules.velocity.max_speed_for_margin`) over the site's field along the
    re-timed inspection — monotone, a segment never gets faster than it was;
-2. hold still: where even the floor is not enough, the segment runs at the floor
+2. switch to loops: where even the floor is not enough on the straight pass of a
+   horizontal fitting in ``auto`` mode, the fitting is planned again with the
+   rules' loop alternative (the table keeps the loop for what the straight pass
+   cannot cover), and the loop carries on with that plan;
+3. hold still: where even the floor is not enough, the segment runs at the floor
    and a dwell is held at its pose nearest the worst-case leak, the shortest that clears the
    margin (bisection up to ``repair_max_dwell_s``, by default three T90, when a held
    reading has all but reached its static value);
-3. give up: what neither lifts keeps the planner's speeds, and the plan records a
+4. give up: what none of these lifts keeps the planner's speeds, and the plan records a
    warning naming the feature (it stays NOT VERIFIED).
 
 Verification credits a site with its own component's poses only (a pipe run:
@@ -23,13 +27,13 @@ the plan as planned (segment speeds, dwells after poses) and laid out once at th
 end; every change becomes a plan warning saying why a segment is slower than the
 table. Timing follows :func:`planner.plan.pose_steps`.
 
-The rules' other admissible paths are no help here: the table lists no plunging
-path for a horizontal pipe (its alternative, a horizontal probe, is slower), and a
-horizontal fitting's loop alternative needs new poses and transits (not done yet).
+The rules list no plunging alternative for a horizontal pipe (its alternative, a
+horizontal probe, is slower), so pipe runs are slowed and held, never re-pathed.
 """
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -38,11 +42,13 @@ import numpy as np
 
 from planner.catalog import FeatureCatalog
 from planner.geometry import WorldLayout
+from planner.layout import LayoutFile
 from planner.leak_ensemble import Site
 from planner.model import Layout
-from planner.pipeline import PlanOptions, sensor_from, sites_of
+from planner.pipeline import PlanOptions, plan_world, prepare, sensor_from, sites_of
 from planner.plan import Plan, Segment, pose_steps
 from planner.verify import FeatureResult, VerifyOptions, _inspection_ranges, _probe_axes, _SiteEvaluator
+from rules.table import TOPOLOGY_RULES
 from rules.velocity import max_speed_for_margin
 from sniffpath.conventions import FloatArray
 
@@ -192,14 +198,27 @@ def _segment_label(s: Segment, is_pipe: bool) -> str:
 class _Repairer:
     """The loop's state: the plan as planned, its sites, the edits so far, the latest result of every site."""
 
-    def __init__(self, plan: Plan, layout: Layout, world: WorldLayout, catalog: FeatureCatalog, options: PlanOptions) -> None:
+    def __init__(
+        self,
+        plan: Plan,
+        layout: Layout,
+        world: WorldLayout,
+        catalog: FeatureCatalog,
+        options: PlanOptions,
+        evaluator: _SiteEvaluator | None = None,
+        switchable: frozenset[str] = frozenset(),
+    ) -> None:
         self.plan = plan
         self.options = options
         self.sensor = sensor_from(catalog, plan.sensor)
-        self.evaluator = _SiteEvaluator(
+        self.evaluator = evaluator or _SiteEvaluator(
             self.sensor,
             VerifyOptions(options.required_margin, options.n_directions, options.repetitions, options.seed, baseline=False),
         )
+        self.switchable = switchable
+        """Fittings in ``auto`` mode whose straight pass may become the rules' loop alternative."""
+        self.switch: dict[str, tuple[Key, FeatureResult, FeatureResult]] = {}
+        """Fitting -> the site that asked for loops, its result as planned and at the floor."""
         self.sites = [s for c in layout.components for s in sites_of(c.id, world, options)]
         self.pipes = {p.id for p in layout.pipes}
         self.axes = _probe_axes(plan)
@@ -290,7 +309,15 @@ class _Repairer:
             self._mark(segments, sites)
             self.edits = trial
             return "slowed"
-        # Even the floor is not enough: hold still at the pose nearest the worst leak of each site that still fails.
+        # Even the floor is not enough. A horizontal fitting's straight pass has the rules' loop alternative:
+        # re-plan it with loops (the table's rationale: the loop is for what the straight pass cannot cover).
+        switch = {self.plan.segments[k].component_id for k in segments if self._may_switch(self.plan.segments[k])}
+        if switch:
+            for cid in sorted(c for c in switch if c is not None):
+                site = next(s for s in sites if s.component_id == cid)
+                self.switch.setdefault(cid, (self.key(site), self.results[self.key(site)], self.evaluate(site, trial)))
+            return "switch"
+        # Hold still at the pose nearest the worst leak of each site that still fails.
         for site in sites:
             at_floor = self.evaluate(site, trial)
             if at_floor.worst_sm_kons >= self.target:
@@ -311,6 +338,12 @@ class _Repairer:
         self._mark(segments, sites)
         self.edits = trial
         return "dwell"
+
+    def _may_switch(self, s: Segment) -> bool:
+        if s.kind != "straight" or s.topology is None or s.component_id not in self.switchable:
+            return False
+        rule = TOPOLOGY_RULES[s.topology]
+        return any(path in ("loop", "plunging") for path, _, _ in rule.alternatives)
 
     def _revert(self, segments: list[int]) -> None:
         """The group keeps the planner's speeds: earlier rounds' changes to its segments are undone."""
@@ -333,19 +366,22 @@ class _Repairer:
         return int(idx[int(np.argmin(d))])
 
     def _least_hold(self, site: Site, edits: _Edits, pose: int) -> float | None:
-        """Shortest dwell (s, to :data:`DWELL_TOL_S`) after ``pose`` that lifts the site to the target, or None."""
+        """Shortest dwell (s, in steps of :data:`DWELL_TOL_S`) after ``pose`` that lifts the site to the target, or None.
+
+        Bisection on the steps; the hold returned is one that was simulated and cleared.
+        """
         base = edits.dwell_s.get(pose, 0.0)
 
-        def ok(h: float) -> bool:
-            return self.evaluate(site, edits.with_dwell(pose, base + h)).worst_sm_kons >= self.target
+        def ok(steps: int) -> bool:
+            return self.evaluate(site, edits.with_dwell(pose, base + steps * DWELL_TOL_S)).worst_sm_kons >= self.target
 
-        lo, hi = 0.0, self.max_dwell_s
+        lo, hi = 0, max(1, int(np.ceil(self.max_dwell_s / DWELL_TOL_S)))
         if not ok(hi):
             return None
-        while hi - lo > DWELL_TOL_S:
-            mid = 0.5 * (lo + hi)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
             lo, hi = (lo, mid) if ok(mid) else (mid, hi)
-        return base + float(np.ceil(hi / DWELL_TOL_S) * DWELL_TOL_S)
+        return base + hi * DWELL_TOL_S
 
     def notes(self) -> list[str]:
         """Why each repaired segment is slower than planned, where each dwell is, which features stay below."""
@@ -380,6 +416,17 @@ class _Repairer:
         return out
 
 
+def _with_loops(layout_data: dict[str, object], fittings: set[str]) -> LayoutFile:
+    """The layout with these fittings' mode set to ``plunging`` (loops round every sealing circle)."""
+    data = copy.deepcopy(layout_data)
+    components = data["components"]
+    assert isinstance(components, list)
+    for c in components:
+        if c["id"] in fittings:
+            c.setdefault("attributes", {})["mode"] = "plunging"
+    return LayoutFile.model_validate(data)
+
+
 def repair_plan(
     plan: Plan,
     layout: Layout,
@@ -388,40 +435,69 @@ def repair_plan(
     options: PlanOptions,
     progress: Callable[[str], None] = lambda _: None,
 ) -> RepairResult:
-    """Verify ``plan`` and repair what misses the margin, at most ``options.repair_rounds`` rounds."""
-    r = _Repairer(plan, layout, world, catalog, options)
+    """Verify ``plan`` and repair what misses the margin, at most ``options.repair_rounds`` rounds.
+
+    A fitting in ``auto`` mode whose straight pass misses the margin even at the floor
+    is planned again with loops (the plan keeps the user's layout), and the loop
+    carries on with that plan; the evaluator's cache keeps what did not change.
+    """
     req = options.required_margin
-    t0 = time.perf_counter()
-    r.results = {r.key(s): r.evaluate(s, r.edits) for s in r.sites}
-    before = {k: v.worst_sm_kons for k, v in r.results.items()}
-    failing = r.failing()
-    progress(f"repair: verified {len(r.sites)} sites in {time.perf_counter() - t0:.1f} s, {len(failing)} below SM_kons {req:g}")
-    rounds = 0
-    while failing and rounds < options.repair_rounds:
-        rounds += 1
-        t1 = time.perf_counter()
-        for s in failing:
-            r.first_failure.setdefault(r.key(s), r.results[r.key(s)])
-        names = ", ".join(f"{s.component_id} {s.feature_id} {r.results[r.key(s)].worst_sm_kons:.2f}" for s in failing[:6])
-        names += " ..." if len(failing) > 6 else ""
-        done = [r.repair_group(sites, segs) for sites, segs in r.groups(failing)]
-        touched = {s.component_id for s in failing}
-        for s in r.sites:
-            if s.component_id in touched:
-                r.results[r.key(s)] = r.evaluate(s, r.edits)
+    switchable = (
+        frozenset(f.id for f in layout.fittings if f.attributes.mode == "auto") if plan.layout is not None else frozenset()
+    )
+    evaluator: _SiteEvaluator | None = None
+    before: dict[Key, float] | None = None
+    switch_notes: list[str] = []
+    current, rounds = plan, 0
+    while True:
+        r = _Repairer(current, layout, world, catalog, options, evaluator, switchable)
+        evaluator = r.evaluator
+        t0 = time.perf_counter()
+        r.results = {r.key(s): r.evaluate(s, r.edits) for s in r.sites}
+        before = before if before is not None else {k: v.worst_sm_kons for k, v in r.results.items()}
         failing = r.failing()
         progress(
-            f"repair round {rounds}: {names} -> {done.count('slowed')} slowed, "
-            f"{done.count('dwell')} with a dwell, {done.count('gave_up')} not repairable; "
-            f"{len(failing)} left to repair, {time.perf_counter() - t1:.1f} s"
+            f"repair: verified {len(r.sites)} sites in {time.perf_counter() - t0:.1f} s, {len(failing)} below SM_kons {req:g}"
         )
-    notes = r.notes()
+        while failing and rounds < options.repair_rounds and not r.switch:
+            rounds += 1
+            t1 = time.perf_counter()
+            for s in failing:
+                r.first_failure.setdefault(r.key(s), r.results[r.key(s)])
+            names = ", ".join(f"{s.component_id} {s.feature_id} {r.results[r.key(s)].worst_sm_kons:.2f}" for s in failing[:6])
+            names += " ..." if len(failing) > 6 else ""
+            done = [r.repair_group(sites, segs) for sites, segs in r.groups(failing)]
+            touched = {s.component_id for s in failing}
+            for s in r.sites:
+                if s.component_id in touched:
+                    r.results[r.key(s)] = r.evaluate(s, r.edits)
+            failing = r.failing()
+            progress(
+                f"repair round {rounds}: {names} -> {done.count('slowed')} slowed, "
+                f"{done.count('dwell')} with a dwell, {done.count('switch')} to loops, {done.count('gave_up')} not repairable; "
+                f"{len(failing)} left to repair, {time.perf_counter() - t1:.1f} s"
+            )
+        if not r.switch or plan.layout is None:
+            break
+        t2 = time.perf_counter()
+        layout, world = prepare(_with_loops(plan.layout, set(r.switch)), catalog)
+        current = plan_world(layout, world, catalog, options, layout_data=plan.layout)
+        switchable = switchable - set(r.switch)
+        for cid, (key, first, at_floor) in sorted(r.switch.items()):
+            switch_notes.append(
+                f"{cid}: straight pass → plunging loops, the rules' alternative for a horizontal fitting, as even "
+                f"{_mm_s(r.floor_m_s)} mm/s reaches only {at_floor.worst_sm_kons:.2f} < {req:g} at {key[1]}'s {_where(first)[4:]} "
+                f"(planned {first.worst_sm_kons:.2f})"
+            )
+        progress(f"repair: {', '.join(sorted(r.switch))} re-planned with loops in {time.perf_counter() - t2:.1f} s")
+    notes = switch_notes + r.notes()
     if failing:
         left = ", ".join(f"{s.component_id} {s.feature_id}" for s in failing[:10])
         notes.append(
             f"repair: {len(failing)} feature(s) still below SM_kons {req:g} after {rounds} round(s): {left}; the plan is NOT VERIFIED"
         )
-    out = apply_edits(plan, r.edits, notes) if notes or r.edits.speed_m_s or r.edits.dwell_s else plan
+    changed = current is not plan or notes or r.edits.speed_m_s or r.edits.dwell_s
+    out = apply_edits(current, r.edits, notes) if changed else plan
     verified = all(v.worst_sm_kons >= req for v in r.results.values())
     if rounds:
         d0, d1 = plan.totals()["duration_s"], out.totals()["duration_s"]

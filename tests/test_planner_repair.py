@@ -190,6 +190,40 @@ def test_where_slowing_down_is_not_allowed_the_repair_holds_a_dwell(margin: floa
     assert plan.totals()["duration_s"] == pytest.approx(raw.totals()["duration_s"] + sum(d.duration_s for d in dwells))
 
 
+def _union(mode: str) -> LayoutFile:
+    data = paper_union()
+    for c in data["components"]:
+        if c["id"] == "union":
+            c["attributes"]["mode"] = mode
+    return layout_from_data(data)
+
+
+def _union_margin_at_floor(mode: str) -> float:
+    """The union's worst SM_kons when its segments run at the speed floor."""
+    raw = plan_layout(_union(mode), CATALOG, PlanOptions(repair=False))
+    floor = PlanOptions().speed_floor_m_s
+    slow = apply_edits(
+        raw, _Edits({s.index: floor for s in raw.segments if s.component_id == "union" and s.kind in INSPECTION}), []
+    )
+    return min(f.worst_sm_kons for f in check(slow, 1.0).plan.features if f.component_id == "union")
+
+
+def test_a_straight_pass_slowing_cannot_repair_becomes_the_rules_loops() -> None:
+    straight, loops = _union_margin_at_floor("straight"), _union_margin_at_floor("plunging")
+    assert loops > straight  # the table's rationale: the loop raises the margin
+    margin = 0.5 * (straight + loops)
+    plan = plan_layout(_union("auto"), CATALOG, PlanOptions(required_margin=margin))
+    assert {s.kind for s in plan.segments if s.component_id == "union" and s.kind in INSPECTION} == {"loop"}
+    assert any(w.startswith("union: straight pass → plunging loops") for w in plan.warnings)
+    assert all(f.worst_sm_kons >= margin for f in check(plan, margin).plan.features if f.component_id == "union")
+    # The plan keeps the user's layout (mode auto), so a re-plan from it repairs the same way.
+    assert plan.layout == _union("auto").model_dump(mode="json", exclude_none=True)
+    # A mode the user chose is kept: the straight pass is slowed and held, never switched.
+    kept = plan_layout(_union("straight"), CATALOG, PlanOptions(required_margin=margin))
+    assert {s.kind for s in kept.segments if s.component_id == "union" and s.kind in INSPECTION} == {"straight"}
+    assert not any("plunging loops" in w for w in kept.warnings)
+
+
 def test_a_verified_plan_is_left_as_it_is(plans: dict[str, Plan], margin: float) -> None:
     # Repairing the repaired plan again changes nothing.
     layout, world = prepare(bend(), CATALOG)
