@@ -54,6 +54,23 @@ class ProbeBody:
         # A sphere chain of step h covers a cylinder of radius r with spheres of radius sqrt(r^2 + (h/2)^2).
         return np.sqrt(self.radius_m**2 + np.where(offsets > self.fine_length_m + 1e-12, (step / 2) ** 2, 0.0))
 
+    def broad_chain_m(self) -> tuple[FloatArray, FloatArray]:
+        """Offsets ``(B,)`` and radii ``(B,)`` of a sparser sphere chain that covers everything the exact check tests.
+
+        Near the tip, spheres of radius ``r·sqrt(2)`` two radii apart cover the dense
+        spheres and the rim of the end face (a rim point lies exactly ``r·sqrt(2)``
+        from the first centre); beyond ``fine_length_m`` the exact chain's own spheres
+        are reused. So a pose that clears the broad chain clears the exact one.
+        """
+        offsets = self.sample_offsets_m()
+        radii = self.sample_radii_m()
+        coarse = offsets > self.fine_length_m + 1e-12
+        fine = offsets[~coarse]
+        r = self.radius_m
+        last = fine[-1] if len(fine) else 0.0
+        near = np.arange(r, last + 2 * r - 1e-12, 2 * r) if len(fine) else np.array([r])
+        return np.r_[near, offsets[coarse]], np.r_[np.full(len(near), r * np.sqrt(2.0)), radii[coarse]]
+
 
 def rod_samples(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
     """Sphere centres ``(P, S, 3)`` of the rod at P poses."""
@@ -104,6 +121,7 @@ class ObstacleIndex:
         self.offsets = np.zeros(1, dtype=np.int64)
         self.cyl_ids = np.zeros(0, dtype=np.int64)
         if len(self.radii) == 0:
+            self._build_tables()
             return
         length = np.linalg.norm(self.ends - self.starts, axis=1)
         n_chunks = np.maximum(1, np.ceil(length / self.CHUNK_M).astype(np.int64))
@@ -138,14 +156,55 @@ class ObstacleIndex:
         self.keys = voxel[first]
         self.offsets = np.r_[first, len(pairs)].astype(np.int64)
         self.cyl_ids = cyl
+        self._build_tables()
 
-    def _voxel_key(self, pts: FloatArray) -> np.ndarray:
-        """Voxel key ``(N,)`` of each point, -1 outside the grid."""
-        idx = ((pts - self.origin) * (1.0 / self.VOXEL_M)).astype(np.int64)  # truncation = floor inside the grid
-        stride = np.array([self.dims[1] * self.dims[2], self.dims[2], 1], dtype=np.int64)
-        key = idx @ stride
-        inside = (pts >= self.origin).all(axis=1) & (idx < self.dims).all(axis=1)
-        return np.where(inside, key, -1)
+    BRICK = 4
+    """Voxels per brick edge: a dense table of bricks, and a dense 4x4x4 table in each occupied brick.
+
+    :meth:`_slots` splits voxel indices with shifts, so this is fixed at 4.
+    """
+
+    def _build_tables(self) -> None:
+        """Two-level lookup from voxel to its slot in ``keys``: O(1) per point instead of a binary search.
+
+        A dense table over the whole grid would not fit (10^8 voxels for a large
+        plant); a dense table of bricks fits, and only occupied bricks get their own
+        table of 64 voxels.
+        """
+        b = self.BRICK
+        self.brick_dims = (self.dims + b - 1) // b
+        ix = self.keys // (self.dims[1] * self.dims[2])
+        iy = (self.keys // self.dims[2]) % self.dims[1]
+        iz = self.keys % self.dims[2]
+        brick = ((ix // b) * self.brick_dims[1] + iy // b) * self.brick_dims[2] + iz // b
+        local = ((ix % b) * b + iy % b) * b + iz % b
+        occupied, brick_no = np.unique(brick, return_inverse=True)
+        self.brick_table = np.full(int(self.brick_dims.prod()), -1, dtype=np.int32)
+        self.brick_table[occupied] = np.arange(len(occupied), dtype=np.int32)
+        self.voxel_table = np.full((len(occupied), b**3), -1, dtype=np.int32)
+        self.voxel_table[brick_no, local] = np.arange(len(self.keys), dtype=np.int32)
+
+    def _slots(self, pts: FloatArray) -> np.ndarray:
+        """Slot ``(N,)`` in ``keys`` of each point's voxel, -1 where the voxel lists no solid or lies outside the grid."""
+        inv = 1.0 / self.VOXEL_M
+        brick = np.zeros(len(pts), dtype=np.int64)
+        local = np.zeros(len(pts), dtype=np.int64)
+        inside = np.ones(len(pts), dtype=bool)
+        # Column by column, with shifts for the brick split (BRICK = 4): an int64 matmul,
+        # integer division and (N, 3) boolean reductions would cost more than the lookup.
+        for axis in range(3):
+            f = (pts[:, axis] - self.origin[axis]) * inv
+            inside &= (f >= 0.0) & (f < self.dims[axis])
+            i = np.clip(f, 0.0, self.dims[axis] - 1).astype(np.int64)  # truncation = floor where inside
+            brick *= self.brick_dims[axis]
+            brick += i >> 2
+            local <<= 2
+            local |= i & 3
+        found = self.brick_table[brick]
+        slot = np.full(len(pts), -1, dtype=np.int64)
+        rows = np.flatnonzero(inside & (found >= 0))
+        slot[rows] = self.voxel_table[found[rows], local[rows]]
+        return slot
 
     BLOCK = 262_144
     """Points per block: big arrays are cut so temporaries stay small, and blocks run on two threads."""
@@ -173,11 +232,8 @@ class ObstacleIndex:
             out = np.minimum(out, plane.signed_distance_m(pts))
         if len(self.keys) == 0 or len(pts) == 0:
             return out
-        key = self._voxel_key(pts)
-        slot = np.searchsorted(self.keys, key)
-        slot = np.clip(slot, 0, len(self.keys) - 1)
-        hit = (key >= 0) & (self.keys[slot] == key)
-        rows = np.nonzero(hit)[0]
+        slot = self._slots(pts)
+        rows = np.flatnonzero(slot >= 0)
         if len(rows) == 0:
             return out
         begin = self.offsets[slot[rows]]
@@ -193,21 +249,61 @@ class ObstacleIndex:
         out[rows] = np.minimum(out[rows], best)
         return out
 
+    POSE_BLOCK = 8_192
+    """Poses per block in rod queries: each block's sphere centres are built and measured while they are in cache."""
+
+    def _chain_gap_m(
+        self, tips: FloatArray, dirs: FloatArray, offsets: FloatArray, radii: FloatArray, rim_radius_m: float | None
+    ) -> FloatArray:
+        """Smallest gap ``(P,)`` of a sphere chain (``offsets``/``radii`` ``(S,)``) and, if given, end-face rim points."""
+
+        def block(i: int) -> FloatArray:
+            t, d = tips[i : i + self.POSE_BLOCK], dirs[i : i + self.POSE_BLOCK]
+            centres = t[:, None, :] + offsets[None, :, None] * d[:, None, :]
+            gap = (self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]).min(
+                axis=1, initial=np.inf
+            )
+            if rim_radius_m is None:
+                return gap
+            rim = tip_rim_points(t, d, ProbeBody(radius_m=rim_radius_m))
+            return np.minimum(gap, self._clearance_block(rim.reshape(-1, 3), None).reshape(len(t), -1).min(axis=1))
+
+        starts = range(0, len(tips), self.POSE_BLOCK)
+        if len(starts) <= 1:
+            return block(0) if len(tips) else np.zeros(0)
+        from concurrent.futures import ThreadPoolExecutor
+
+        # numpy releases the GIL in the heavy kernels, so two threads use both cores.
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            return np.concatenate(list(pool.map(block, starts)))
+
     def rod_clearance_m(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
         """Smallest gap ``(P,)`` between the probe rod and any solid or plane, for P poses.
 
         ``tips_m`` ``(P, 3)``; ``handle_dirs`` ``(P, 3)`` unit vectors from the tip toward
         the handle (the opposite of where the probe points). Capped at ``PAD_M - radius``.
+        The first sphere only touches the tip's centre, so the rim of the flat end face is
+        checked as points (a surface beside the tip would otherwise go unseen by 0.4 radii).
         """
-        samples = rod_samples(tips_m, handle_dirs, probe)
-        p, s = samples.shape[:2]
-        gap = self.clearance_m(samples.reshape(-1, 3)).reshape(p, s) - probe.sample_radii_m()[None, :]
-        # The first sphere only touches the tip's centre; the rim of the flat end face is
-        # checked as points (a surface beside the tip would otherwise go unseen by 0.4 radii).
-        rim = tip_rim_points(tips_m, handle_dirs, probe)
-        rim_gap = self.clearance_m(rim.reshape(-1, 3)).reshape(p, -1)
-        return np.minimum(gap.min(axis=1) if s else np.inf, rim_gap.min(axis=1))
+        tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
+        dirs = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
+        return self._chain_gap_m(tips, dirs, probe.sample_offsets_m(), probe.sample_radii_m(), probe.radius_m)
 
     def rod_collides(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> np.ndarray:
-        """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane."""
-        return self.rod_clearance_m(tips_m, handle_dirs, probe) < probe.clearance_m
+        """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane.
+
+        The same answer as ``rod_clearance_m(...) < probe.clearance_m``, found in two
+        phases: most poses (transits, or the handle far from everything) are cleared by
+        the sparser covering chain of :meth:`ProbeBody.broad_chain_m` (2/3 of the
+        points); only the rest get the exact check.
+        """
+        tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
+        dirs = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
+        offsets, radii = probe.broad_chain_m()
+        if radii.max(initial=0.0) + probe.clearance_m > self.PAD_M:
+            return self.rod_clearance_m(tips, dirs, probe) < probe.clearance_m  # broad spheres beyond exact range
+        unsure = np.flatnonzero(self._chain_gap_m(tips, dirs, offsets, radii, None) < probe.clearance_m)
+        out = np.zeros(len(tips), dtype=bool)
+        if len(unsure):
+            out[unsure] = self.rod_clearance_m(tips[unsure], dirs[unsure], probe) < probe.clearance_m
+        return out

@@ -12,6 +12,8 @@ at that clearance and comes down again, with growing clearance until it is free.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,34 +24,43 @@ from rules.path_shapes import polyline_length_m
 from sniffpath.conventions import UP_WORLD, FloatArray
 
 
-def _entry(here: FloatArray, seg: PathSegment) -> tuple[float, int, FloatArray]:
-    """Cost of entering ``seg`` from ``here``: (distance, entry pose index, exit point ``(3,)``).
+class _Costs:
+    """Entry costs of a component's few segments, in plain floats (numpy per 3-vector is slower here)."""
 
-    A loop is entered at its nearest pose and left there after one round; an open
-    segment at its nearer end and left at the other.
-    """
-    if seg.closed:
-        k = int(np.argmin(np.linalg.norm(seg.positions_m - here, axis=1)))
-        return float(np.linalg.norm(seg.positions_m[k] - here)), k, seg.positions_m[k]
-    d0 = float(np.linalg.norm(seg.positions_m[0] - here))
-    d1 = float(np.linalg.norm(seg.positions_m[-1] - here))
-    return (d0, 0, seg.positions_m[-1]) if d0 <= d1 else (d1, len(seg.positions_m) - 1, seg.positions_m[0])
+    def __init__(self, segments: list[PathSegment]) -> None:
+        self.segments = segments
+        self.ends = [(tuple(s.positions_m[0].tolist()), tuple(s.positions_m[-1].tolist())) for s in segments]
 
+    def entry(self, here: tuple[float, ...], i: int) -> tuple[float, int, tuple[float, ...]]:
+        """Cost of entering segment ``i`` from ``here``: (distance, entry pose index, exit point).
 
-def _sequence_cost(here: FloatArray, segs: list[PathSegment]) -> float:
-    total = 0.0
-    for s in segs:
-        c, _, here = _entry(here, s)
-        total += c
-    return total
+        A loop is entered at its nearest pose and left there after one round; an open
+        segment at its nearer end and left at the other.
+        """
+        seg = self.segments[i]
+        if seg.closed:
+            d = seg.positions_m - np.asarray(here)
+            d2 = np.einsum("ij,ij->i", d, d)
+            k = int(np.argmin(d2))
+            return math.sqrt(float(d2[k])), k, tuple(seg.positions_m[k].tolist())
+        first, last = self.ends[i]
+        d0, d1 = math.dist(here, first), math.dist(here, last)
+        return (d0, 0, last) if d0 <= d1 else (d1, len(seg.positions_m) - 1, first)
 
+    def sequence(self, here: tuple[float, ...], seq: list[int]) -> float:
+        total = 0.0
+        for i in seq:
+            c, _, here = self.entry(here, i)
+            total += c
+        return total
 
-def _oriented(here: FloatArray, segs: list[PathSegment]) -> list[PathSegment]:
-    out = []
-    for s in segs:
-        _, k, here = _entry(here, s)
-        out.append(s.rotated(k) if s.closed else (s if k == 0 else s.reversed()))
-    return out
+    def oriented(self, here: tuple[float, ...], seq: list[int]) -> list[PathSegment]:
+        out = []
+        for i in seq:
+            _, k, here = self.entry(here, i)
+            s = self.segments[i]
+            out.append(s.rotated(k) if s.closed else (s if k == 0 else s.reversed()))
+        return out
 
 
 def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[PathSegment]:
@@ -57,17 +68,19 @@ def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[Pat
 
     Greedy from the entry point, then pairwise swaps while they shorten the transit.
     """
+    costs = _Costs(segments)
+    start = tuple(np.asarray(entry_m, dtype=np.float64).tolist())
     if len(segments) <= 1:
-        return _oriented(entry_m, segments)
-    remaining = list(segments)
-    seq: list[PathSegment] = []
-    here = entry_m
+        return costs.oriented(start, list(range(len(segments))))
+    remaining = list(range(len(segments)))
+    seq: list[int] = []
+    here = start
     while remaining:
-        costs = [_entry(here, s) for s in remaining]
-        k = int(np.argmin([c[0] for c in costs]))
-        here = costs[k][2]
+        options = [costs.entry(here, i) for i in remaining]
+        k = min(range(len(options)), key=lambda j: options[j][0])
+        here = options[k][2]
         seq.append(remaining.pop(k))
-    best_cost = _sequence_cost(entry_m, seq)
+    best_cost = costs.sequence(start, seq)
     improved = True
     while improved:
         improved = False
@@ -75,11 +88,11 @@ def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[Pat
             for j in range(i + 1, len(seq)):
                 trial = seq[:]
                 trial[i], trial[j] = trial[j], trial[i]
-                cost = _sequence_cost(entry_m, trial)
+                cost = costs.sequence(start, trial)
                 if cost < best_cost - 1e-12:
                     seq, best_cost = trial, cost
                     improved = True
-    return _oriented(entry_m, seq)
+    return costs.oriented(start, seq)
 
 
 @dataclass(frozen=True)
@@ -88,6 +101,10 @@ class TransitOptions:
     """Spacing at which a move is checked for collision."""
     clearances_m: tuple[float, ...] = (0.02, 0.05, 0.1, 0.2)
     """Back-off distances tried, in order, when the straight move is blocked."""
+    lift_backs_m: tuple[float, ...] = (0.0, 0.02, 0.05)
+    """Back-off distances before a lift (see :func:`plan_transits`)."""
+    lifts_m: tuple[float, ...] = (0.01, 0.02, 0.05, 0.1)
+    """Heights of a lift, up or down, over or under a tube lying beside the probe."""
 
 
 @dataclass
@@ -135,6 +152,10 @@ def _legs_clear(
     return np.asarray(ok.reshape(-1, per).all(axis=1))
 
 
+Route = tuple[FloatArray, FloatArray]
+"""Waypoints ``(K, 3)`` of one move and the probe's pointing ``(K, 3)`` at each."""
+
+
 def plan_transits(
     a: FloatArray,
     da: FloatArray,
@@ -146,52 +167,67 @@ def plan_transits(
 ) -> list[Transit]:
     """Collision-checked moves from poses (a, da) to (b, db), all ``(M, 3)``, checked in batches.
 
-    Each move is straight if it can be; else the probe backs off along its handle by
-    a growing clearance, crosses there and comes down; else it detours over the top
-    or to either side through a via point beside the move's middle. A move with no
-    clear way is kept straight and marked not clear.
+    Each move is straight if it can be. Else, in this order, the first route that is
+    clear: back off along the handle by a growing clearance, cross there and come
+    down; lift (or lower) the probe vertically, cross, and come back — the way round
+    a tube that lies along the handle beside the pose, where the removed poses of a
+    loop are; detour over the top or to either side through a via point beside the
+    move's middle. A move with no clear way is kept straight and marked not clear.
     """
-    m = len(a)
-    out: list[Transit | None] = [None] * m
-    clear = straight_moves_clear(a, da, b, db, obstacles, probe, options.step_m)
-    for k in np.flatnonzero(clear).tolist():
-        out[k] = Transit(np.stack([a[k], b[k]]), np.stack([da[k], db[k]]), True)
-    pending = [int(i) for i in np.flatnonzero(~clear)]
-    for h in options.clearances_m:
+    out: list[Transit | None] = [None] * len(a)
+    pending = list(range(len(a)))
+
+    def attempt(route: Callable[[int], Route]) -> None:
+        nonlocal pending
         if not pending:
-            break
-        legs = []
-        for i in pending:
-            au, bu = a[i] - da[i] * h, b[i] - db[i] * h
-            legs += [(a[i], au, da[i], da[i]), (au, bu, da[i], db[i]), (bu, b[i], db[i], db[i])]
-        ok = _legs_clear(legs, obstacles, probe, options.step_m, 3)
-        for i, good in zip(pending, ok, strict=True):
+            return
+        routes = [route(i) for i in pending]
+        legs = [(pos[k], pos[k + 1], ptg[k], ptg[k + 1]) for pos, ptg in routes for k in range(len(pos) - 1)]
+        ok = _legs_clear(legs, obstacles, probe, options.step_m, len(routes[0][0]) - 1)
+        for i, good, (pos, ptg) in zip(pending, ok, routes, strict=True):
             if good:
-                out[i] = Transit(
-                    np.stack([a[i], a[i] - da[i] * h, b[i] - db[i] * h, b[i]]), np.stack([da[i], da[i], db[i], db[i]]), True
-                )
+                out[i] = Transit(pos, ptg, True)
         pending = [i for i, good in zip(pending, ok, strict=True) if not good]
+
+    attempt(lambda i: (np.stack([a[i], b[i]]), np.stack([da[i], db[i]])))
+    for h in options.clearances_m:
+        attempt(
+            lambda i, h=h: (
+                np.stack([a[i], a[i] - da[i] * h, b[i] - db[i] * h, b[i]]),
+                np.stack([da[i], da[i], db[i], db[i]]),
+            )
+        )
+    for back in options.lift_backs_m:
+        for h in options.lifts_m:
+            for e in (UP_WORLD, -UP_WORLD):
+                attempt(lambda i, back=back, h=h, e=e: _lift_route(a[i], da[i], b[i], db[i], back, h * e))
     back = options.clearances_m[0]
     for h in options.clearances_m[1:]:
         for side_sign in (0.0, 1.0, -1.0):
-            if not pending:
-                break
-            legs = []
-            vias = []
-            for i in pending:
-                au, bu = a[i] - da[i] * back, b[i] - db[i] * back
-                side = np.cross(bu - au, UP_WORLD)
-                side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0.0, 0.0])
-                e = UP_WORLD if side_sign == 0.0 else side_sign * side
-                via = 0.5 * (au + bu) + e * h
-                dv = da[i] if float(np.dot(da[i], db[i])) > 0 else db[i]
-                vias.append((au, via, bu, dv))
-                legs += [(a[i], au, da[i], da[i]), (au, via, da[i], dv), (via, bu, dv, db[i]), (bu, b[i], db[i], db[i])]
-            ok = _legs_clear(legs, obstacles, probe, options.step_m, 4)
-            for i, good, (au, via, bu, dv) in zip(pending, ok, vias, strict=True):
-                if good:
-                    out[i] = Transit(np.stack([a[i], au, via, bu, b[i]]), np.stack([da[i], da[i], dv, db[i], db[i]]), True)
-            pending = [i for i, good in zip(pending, ok, strict=True) if not good]
+            attempt(lambda i, h=h, side_sign=side_sign: _via_route(a[i], da[i], b[i], db[i], back, h, side_sign))
     for i in pending:
         out[i] = Transit(np.stack([a[i], b[i]]), np.stack([da[i], db[i]]), False)
     return [t for t in out if t is not None]
+
+
+def _lift_route(a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, lift_m: FloatArray) -> Route:
+    """Back off, move by ``lift_m`` ``(3,)``, cross, move back, come in: legs parallel to the lift, not diagonal.
+
+    A diagonal leg from beside a tube to above it cuts the tube's corner; vertical
+    legs clear it by the lift.
+    """
+    au, bu = a - da * back_m, b - db * back_m
+    return np.stack([a, au, au + lift_m, bu + lift_m, bu, b]), np.stack([da, da, da, db, db, db])
+
+
+def _via_route(
+    a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, h_m: float, side_sign: float
+) -> Route:
+    """Back off, go through a via ``h_m`` above (``side_sign`` 0) or beside (±1) the middle, come in."""
+    au, bu = a - da * back_m, b - db * back_m
+    side = np.cross(bu - au, UP_WORLD)
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    e = UP_WORLD if side_sign == 0.0 else side_sign * side
+    via = 0.5 * (au + bu) + e * h_m
+    dv = da if float(np.dot(da, db)) > 0 else db
+    return np.stack([a, au, via, bu, b]), np.stack([da, da, dv, db, db])

@@ -76,7 +76,7 @@ class MountingPlane:
 
     def signed_distance_m(self, points_world_m: FloatArray) -> FloatArray:
         """Signed distance ``(N,)`` of points ``(N, 3)``: positive on the free side."""
-        return (np.asarray(points_world_m) - self.point_world_m) @ self.normal_world
+        return np.asarray(points_world_m) @ self.normal_world - float(self.point_world_m @ self.normal_world)
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ directions ``(N, 3)`` the probe points along (probe +z, toward the surface).
 
 from __future__ import annotations
 
+import functools
 from typing import Final
 
 import numpy as np
@@ -55,8 +56,13 @@ def _wave_length_factor(depth_m: float, wavelength_m: float) -> float:
     return float(np.hypot(np.diff(s), np.diff(d)).sum() / wavelength_m)
 
 
+@functools.lru_cache(maxsize=64)
 def plunge_depth_m(wavelength_m: float = PLUNGING_WAVELENGTH_M, length_factor: float = PLUNGING_LENGTH_FACTOR) -> float:
-    """Dip depth that makes the plunging path ``length_factor`` times the straight line."""
+    """Dip depth that makes the plunging path ``length_factor`` times the straight line.
+
+    Cached: a plant's thousands of vertical runs share the same two parameters, and
+    the root search costs about a millisecond.
+    """
     return float(brentq(lambda dep: _wave_length_factor(dep, wavelength_m) - length_factor, 1e-6, wavelength_m))
 
 

@@ -1,0 +1,93 @@
+"""The probe-collision index: exact where it matters, and its fast paths give the exact answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.collision import ObstacleIndex, ProbeBody, tip_rim_points
+from planner.model import MountingPlane
+from simulator.bodies import Cylinder, signed_distance_rowwise
+
+
+def _scene(seed: int) -> tuple[ObstacleIndex, list[Cylinder], MountingPlane]:
+    """A cluttered box of random pipes and nuts over a floor, like a dense plant corner."""
+    rng = np.random.default_rng(seed)
+    cylinders = []
+    for _ in range(60):
+        start = rng.uniform(-0.2, 0.2, 3)
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        cylinders.append(Cylinder(start, start + axis * rng.uniform(0.01, 0.4), float(rng.uniform(0.003, 0.02))))
+    floor = MountingPlane("floor", np.array([0.0, 0.0, -0.25]), np.array([0.0, 0.0, 1.0]))
+    return ObstacleIndex({"c": cylinders}, [floor]), cylinders, floor
+
+
+def _brute_clearance(points: np.ndarray, cylinders: list[Cylinder], floor: MountingPlane) -> np.ndarray:
+    d = np.stack(
+        [
+            signed_distance_rowwise(
+                points,
+                np.broadcast_to(c.start_m, points.shape),
+                np.broadcast_to(c.end_m, points.shape),
+                np.full(len(points), c.radius_m),
+            )
+            for c in cylinders
+        ]
+    )
+    return np.minimum(np.minimum(d.min(axis=0), floor.signed_distance_m(points)), ObstacleIndex.PAD_M)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_clearance_matches_brute_force_up_to_the_pad(seed: int) -> None:
+    index, cylinders, floor = _scene(seed)
+    rng = np.random.default_rng(100 + seed)
+    # Points on and near the surfaces (where the lookup must list the right solids) and anywhere.
+    near = np.concatenate([c.start_m + rng.uniform(0, 1, (200, 1)) * (c.end_m - c.start_m) for c in cylinders])
+    near += rng.normal(scale=0.008, size=near.shape)
+    points = np.concatenate([near, rng.uniform(-0.35, 0.35, (20_000, 3))])
+    np.testing.assert_allclose(index.clearance_m(points), _brute_clearance(points, cylinders, floor), atol=1e-12)
+
+
+def test_clearance_beyond_the_grid_is_the_cap_or_the_plane() -> None:
+    index, _, floor = _scene(4)
+    far = np.array([[5.0, 5.0, 5.0], [-5.0, 0.0, 0.0], [0.0, 0.0, -0.3]])
+    np.testing.assert_allclose(index.clearance_m(far), np.minimum(floor.signed_distance_m(far), ObstacleIndex.PAD_M))
+
+
+def test_the_broad_chain_covers_every_exact_sphere_and_the_end_face_rim() -> None:
+    probe = ProbeBody()
+    offsets, radii = probe.broad_chain_m()
+    assert radii.max() + probe.clearance_m <= ObstacleIndex.PAD_M
+    rng = np.random.default_rng(7)
+    # Points filling each exact sphere, and the rim, on a rod along +z from the origin.
+    exact_points = []
+    for off, rad in zip(probe.sample_offsets_m(), probe.sample_radii_m(), strict=True):
+        v = rng.normal(size=(400, 3))
+        v *= (rad * rng.uniform(0, 1, (400, 1)) ** (1 / 3)) / np.linalg.norm(v, axis=1, keepdims=True)
+        exact_points.append(v + np.array([0.0, 0.0, off]))
+    exact_points.append(tip_rim_points(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), probe, n=64)[0])
+    pts = np.concatenate(exact_points)
+    centres = np.c_[np.zeros((len(offsets), 2)), offsets]
+    inside_some = (np.linalg.norm(pts[:, None, :] - centres[None], axis=2) <= radii[None] + 1e-12).any(axis=1)
+    assert inside_some.all(), f"{(~inside_some).sum()} exact points outside the broad chain"
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_rod_collides_gives_the_exact_answer(seed: int) -> None:
+    """The two-phase check must agree with the exact sphere chain pose by pose, not just usually."""
+    index, cylinders, _ = _scene(seed)
+    probe = ProbeBody()
+    rng = np.random.default_rng(seed)
+    # Tips just off the surfaces, pointing roughly at them, and random poses in the clutter.
+    c = cylinders[0]
+    tips = rng.uniform(-0.25, 0.25, (20_000, 3))
+    dirs = rng.normal(size=(20_000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    near = c.start_m + rng.uniform(0, 1, (5_000, 1)) * (c.end_m - c.start_m) + rng.normal(scale=0.01, size=(5_000, 3))
+    tips = np.concatenate([tips, near])
+    dirs = np.concatenate([dirs, dirs[:5_000]])
+    exact = index.rod_clearance_m(tips, dirs, probe) < probe.clearance_m
+    both = index.rod_collides(tips, dirs, probe)
+    assert 0.05 < exact.mean() < 0.95, "the scene should have both colliding and clear poses"
+    np.testing.assert_array_equal(both, exact)
