@@ -77,20 +77,20 @@ class RepairResult:
 
 
 @dataclass
-class _Edits:
+class PlanEdits:
     """Changes against the plan as planned: speed of a segment, dwell (s) held after a pose."""
 
     speed_m_s: dict[int, float] = field(default_factory=dict)
     dwell_s: dict[int, float] = field(default_factory=dict)
 
-    def with_speed(self, segments: list[int], v_m_s: float, current: Callable[[int], float]) -> _Edits:
-        return _Edits({**self.speed_m_s, **{s: min(current(s), v_m_s) for s in segments}}, dict(self.dwell_s))
+    def with_speed(self, segments: list[int], v_m_s: float, current: Callable[[int], float]) -> PlanEdits:
+        return PlanEdits({**self.speed_m_s, **{s: min(current(s), v_m_s) for s in segments}}, dict(self.dwell_s))
 
-    def with_dwell(self, pose: int, hold_s: float) -> _Edits:
-        return _Edits(dict(self.speed_m_s), {**self.dwell_s, pose: hold_s})
+    def with_dwell(self, pose: int, hold_s: float) -> PlanEdits:
+        return PlanEdits(dict(self.speed_m_s), {**self.dwell_s, pose: hold_s})
 
 
-def edited_poses(plan: Plan, lo: int, hi: int, edits: _Edits) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
+def edited_poses(plan: Plan, lo: int, hi: int, edits: PlanEdits) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
     """Poses ``lo .. hi-1`` of ``plan`` with the edits applied.
 
     Returns the planned pose each comes from ``(M,)`` int, whether it is an inserted
@@ -114,7 +114,7 @@ def edited_poses(plan: Plan, lo: int, hi: int, edits: _Edits) -> tuple[np.ndarra
     return src, is_dwell, v, dt
 
 
-def apply_edits(plan: Plan, edits: _Edits, notes: list[str]) -> Plan:
+def apply_edits(plan: Plan, edits: PlanEdits, notes: list[str]) -> Plan:
     """The plan with the edits laid out: speeds changed, dwells inserted as their own segments, times redone."""
     if not edits.speed_m_s and not edits.dwell_s:
         return replace(plan, warnings=list(dict.fromkeys([*plan.warnings, *notes])))
@@ -233,12 +233,13 @@ class _Repairer:
         for seg in plan.segments:
             if seg.component_id is not None and seg.kind in INSPECTION_KINDS:
                 self.own.setdefault(seg.component_id, []).append(seg)
-        self.edits = _Edits()
+        self.edits = PlanEdits()
         self.results: dict[Key, FeatureResult] = {}
         self.first_failure: dict[Key, FeatureResult] = {}
         self.changed_by: dict[int, Key] = {}
-        """Segment (or, for dwells, pose) -> the site whose repair changed it first."""
+        """Segment -> the site whose repair slowed it first."""
         self.dwell_by: dict[int, Key] = {}
+        """Pose a dwell follows -> the site it is held for."""
         self.gave_up: dict[Key, str] = {}
         self.floor_m_s = options.speed_floor_m_s
         self.max_dwell_s = options.repair_max_dwell_s if options.repair_max_dwell_s is not None else 3.0 * self.sensor.t90_s
@@ -248,14 +249,14 @@ class _Repairer:
     def key(site: Site) -> Key:
         return (site.component_id, site.feature_id)
 
-    def evaluate(self, site: Site, edits: _Edits) -> FeatureResult:
+    def evaluate(self, site: Site, edits: PlanEdits) -> FeatureResult:
         lo, hi = self.range_of[self.key(site)]
         if hi <= lo:
             return self.evaluator.evaluate(site, np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)))
         src, _, _, dt = edited_poses(self.plan, lo, hi, edits)
         return self.evaluator.evaluate(site, self.plan.positions_world_m[src], np.cumsum(dt), self.axes[src])
 
-    def speed(self, segment: int, edits: _Edits | None = None) -> float:
+    def speed(self, segment: int, edits: PlanEdits | None = None) -> float:
         return (edits or self.edits).speed_m_s.get(segment, self.plan.segments[segment].v_max_m_s)
 
     def failing(self) -> list[Site]:
@@ -275,13 +276,13 @@ class _Repairer:
         return [(sites, sorted(segs)) for sites, segs in groups]
 
     def repair_group(self, sites: list[Site], segments: list[int]) -> str:
-        """Slow the group's segments, then add dwells; returns what was done: 'slowed', 'dwell' or 'gave_up'."""
+        """Slow the group's segments, else ask for loops or add dwells; returns 'slowed', 'switch', 'dwell' or 'gave_up'."""
         if not segments:
             for s in sites:
                 self.gave_up[self.key(s)] = "it has no inspecting segment (not reachable), so there is nothing to slow down"
             return "gave_up"
 
-        def worst(edits: _Edits) -> float:
+        def worst(edits: PlanEdits) -> float:
             return min(self.evaluate(s, edits).worst_sm_kons for s in sites)
 
         v_now = max(self.speed(k) for k in segments)
@@ -365,7 +366,7 @@ class _Repairer:
         d = np.linalg.norm(self.plan.positions_world_m[idx] - point_m, axis=1)
         return int(idx[int(np.argmin(d))])
 
-    def _least_hold(self, site: Site, edits: _Edits, pose: int) -> float | None:
+    def _least_hold(self, site: Site, edits: PlanEdits, pose: int) -> float | None:
         """Shortest dwell (s, in steps of :data:`DWELL_TOL_S`) after ``pose`` that lifts the site to the target, or None.
 
         Bisection on the steps; the hold returned is one that was simulated and cleared.

@@ -23,7 +23,7 @@ from planner.layout import LayoutFile
 from planner.layout_io import layout_from_data, load_layout
 from planner.pipeline import PlanOptions, plan_layout, prepare
 from planner.plan import Plan, pose_steps
-from planner.repair import _Edits, apply_edits, repair_plan
+from planner.repair import PlanEdits, apply_edits, repair_plan
 from planner.verify import VerificationReport, VerifyOptions, verify_plan
 from rules.table import TOPOLOGY_RULES
 from simulator.sensor import SensorProfile
@@ -138,7 +138,7 @@ def test_an_edit_changes_what_it_says_and_nothing_else() -> None:
     raw = plan_layout(bend(), CATALOG, PlanOptions(repair=False))
     s = next(x for x in raw.segments if x.kind == "straight" and x.component_id == "pipe_in")
     k = (s.pose_start + s.pose_stop) // 2
-    out = apply_edits(raw, _Edits({s.index: s.v_max_m_s / 2}, {k: 3.0}), ["note"])
+    out = apply_edits(raw, PlanEdits({s.index: s.v_max_m_s / 2}, {k: 3.0}), ["note"])
     assert out.n_poses == raw.n_poses + 1 and len(out.segments) == len(raw.segments) + 2
     dwell = next(x for x in out.segments if x.kind == "dwell")
     assert dwell.pose_stop - dwell.pose_start == 1 and dwell.duration_s == pytest.approx(3.0)
@@ -203,7 +203,7 @@ def _union_margin_at_floor(mode: str) -> float:
     raw = plan_layout(_union(mode), CATALOG, PlanOptions(repair=False))
     floor = PlanOptions().speed_floor_m_s
     slow = apply_edits(
-        raw, _Edits({s.index: floor for s in raw.segments if s.component_id == "union" and s.kind in INSPECTION}), []
+        raw, PlanEdits({s.index: floor for s in raw.segments if s.component_id == "union" and s.kind in INSPECTION}), []
     )
     return min(f.worst_sm_kons for f in check(slow, 1.0).plan.features if f.component_id == "union")
 
