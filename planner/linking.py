@@ -12,6 +12,7 @@ at that clearance and comes down again, with growing clearance until it is free.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -191,39 +192,53 @@ def plan_transits(
 
     attempt(lambda i: (np.stack([a[i], b[i]]), np.stack([da[i], db[i]])))
     for h in options.clearances_m:
-        attempt(
-            lambda i, h=h: (
-                np.stack([a[i], a[i] - da[i] * h, b[i] - db[i] * h, b[i]]),
-                np.stack([da[i], da[i], db[i], db[i]]),
-            )
-        )
+        attempt(functools.partial(_back_off_route, a, da, b, db, h))
     for back in options.lift_backs_m:
         for h in options.lifts_m:
             for e in (UP_WORLD, -UP_WORLD):
-                attempt(lambda i, back=back, h=h, e=e: _lift_route(a[i], da[i], b[i], db[i], back, h * e))
+                attempt(functools.partial(_lift_route, a, da, b, db, back, h * e))
     back = options.clearances_m[0]
     for h in options.clearances_m[1:]:
         for side_sign in (0.0, 1.0, -1.0):
-            attempt(lambda i, h=h, side_sign=side_sign: _via_route(a[i], da[i], b[i], db[i], back, h, side_sign))
+            attempt(functools.partial(_via_route, a, da, b, db, back, h, side_sign))
     for i in pending:
         out[i] = Transit(np.stack([a[i], b[i]]), np.stack([da[i], db[i]]), False)
     return [t for t in out if t is not None]
 
 
-def _lift_route(a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, lift_m: FloatArray) -> Route:
+# Route builders take the batch's ``(M, 3)`` arrays, the route's parameters and the move's index.
+
+
+def _back_off_route(a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, i: int) -> Route:
+    """Back off along the handle by ``back_m``, cross, come in."""
+    return np.stack([a[i], a[i] - da[i] * back_m, b[i] - db[i] * back_m, b[i]]), np.stack([da[i], da[i], db[i], db[i]])
+
+
+def _lift_route(
+    a_all: FloatArray, da_all: FloatArray, b_all: FloatArray, db_all: FloatArray, back_m: float, lift_m: FloatArray, i: int
+) -> Route:
     """Back off, move by ``lift_m`` ``(3,)``, cross, move back, come in: legs parallel to the lift, not diagonal.
 
     A diagonal leg from beside a tube to above it cuts the tube's corner; vertical
     legs clear it by the lift.
     """
+    a, da, b, db = a_all[i], da_all[i], b_all[i], db_all[i]
     au, bu = a - da * back_m, b - db * back_m
     return np.stack([a, au, au + lift_m, bu + lift_m, bu, b]), np.stack([da, da, da, db, db, db])
 
 
 def _via_route(
-    a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, h_m: float, side_sign: float
+    a_all: FloatArray,
+    da_all: FloatArray,
+    b_all: FloatArray,
+    db_all: FloatArray,
+    back_m: float,
+    h_m: float,
+    side_sign: float,
+    i: int,
 ) -> Route:
     """Back off, go through a via ``h_m`` above (``side_sign`` 0) or beside (±1) the middle, come in."""
+    a, da, b, db = a_all[i], da_all[i], b_all[i], db_all[i]
     au, bu = a - da * back_m, b - db * back_m
     side = np.cross(bu - au, UP_WORLD)
     side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0.0, 0.0])

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from planner.collision import ObstacleIndex, ProbeBody, tip_rim_points
+from planner.linking import TransitOptions, plan_transits, straight_moves_clear
 from planner.model import MountingPlane
 from simulator.bodies import Cylinder, signed_distance_rowwise
 
@@ -91,3 +92,36 @@ def test_rod_collides_gives_the_exact_answer(seed: int) -> None:
     both = index.rod_collides(tips, dirs, probe)
     assert 0.05 < exact.mean() < 0.95, "the scene should have both colliding and clear poses"
     np.testing.assert_array_equal(both, exact)
+
+
+def test_a_transit_past_a_tube_beside_the_handle_lifts_over_it() -> None:
+    """A pipe rack: the probe lies along the middle tube, and must cross it to the other side.
+
+    Straight, backed-off and via moves all cut a tube (the vias the ones above and
+    below it); lifting the probe vertically by 2 cm, crossing and lowering it is clear.
+    """
+    tubes = [Cylinder(np.array([-0.3, 0.0, z]), np.array([0.3, 0.0, z]), 0.0032) for z in (-0.045, 0.0, 0.045)]
+    index = ObstacleIndex({"rack": tubes})
+    probe = ProbeBody()
+    a, b = np.array([[0.0, 0.010, 0.0]]), np.array([[0.0, -0.010, 0.0]])
+    pointing = np.array([[-1.0, 0.0, 0.0]])  # handle along +x, beside the middle tube
+    assert not index.rod_collides(np.r_[a, b], -np.r_[pointing, pointing], probe).any()
+
+    no_lift = plan_transits(a, pointing, b, pointing, index, probe, TransitOptions(lift_backs_m=()))
+    assert not no_lift[0].clear
+    (move,) = plan_transits(a, pointing, b, pointing, index, probe, TransitOptions())
+    assert move.clear
+    legs = np.diff(move.positions_m, axis=0)
+    assert any(abs(leg[2]) > 0.009 and np.linalg.norm(leg[:2]) < 1e-9 for leg in legs), "expected a vertical lift"
+    # Clear along the whole move, checked independently at a finer step.
+    for k in range(len(legs)):
+        ok = straight_moves_clear(
+            move.positions_m[k : k + 1],
+            move.pointing[k : k + 1],
+            move.positions_m[k + 1 : k + 2],
+            move.pointing[k + 1 : k + 2],
+            index,
+            probe,
+            0.0005,
+        )
+        assert ok.all(), f"leg {k} of the lift collides"
