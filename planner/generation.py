@@ -18,6 +18,7 @@ collides with any component (its own nuts included).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -154,6 +155,38 @@ def choose_path(component: ComponentSpec, topology: str, options: GenerationOpti
 # --- pipes ---------------------------------------------------------------------------
 
 
+_SIDE_ANGLES_RAD = np.radians(np.arange(0, 360, 45))
+
+
+def _preferred_side(tangent: FloatArray, preferred: FloatArray | None) -> FloatArray | None:
+    """The access direction normal to the run, if one is given and not along the run."""
+    if preferred is None:
+        return None
+    side = preferred - np.dot(preferred, tangent) * tangent
+    return side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-6 else None
+
+
+def _side_candidates(
+    points_m: FloatArray, tangent: FloatArray, radius_m: float, options: GenerationOptions
+) -> tuple[FloatArray, FloatArray]:
+    """Eight sides ``(8, 3)`` round the run, and probe tips ``(P*8, 3)`` at three places along it (P <= 3)."""
+    u = any_perpendicular(tangent)
+    w = np.cross(tangent, u)
+    sides = np.cos(_SIDE_ANGLES_RAD)[:, None] * u + np.sin(_SIDE_ANGLES_RAD)[:, None] * w
+    k = len(points_m) - 1
+    probes = points_m[[k // 4, k // 2, (3 * k) // 4]] if k >= 2 else points_m[:1]
+    return sides, (probes[:, None, :] + sides[None, :, :] * (radius_m + options.standoff_m)).reshape(-1, 3)
+
+
+def _best_side(sides: FloatArray, gaps: FloatArray, options: GenerationOptions) -> FloatArray:
+    """The side with the most clear probe places (``gaps`` ``(P, 8)``), not below the pipe if it can be."""
+    clear = (gaps >= options.probe.clearance_m).sum(axis=0)
+    # Prefer sides that are not below the pipe: a handle from below is awkward and often blocked.
+    below = np.maximum(0.0, -(sides @ UP_WORLD))
+    score = clear * 10.0 - below + 1e-3 * gaps.min(axis=0)
+    return np.asarray(sides[int(np.argmax(score))], dtype=np.float64)
+
+
 def _open_side(
     points_m: FloatArray,
     tangent: FloatArray,
@@ -163,41 +196,78 @@ def _open_side(
     preferred: FloatArray | None,
 ) -> FloatArray:
     """The horizontal-ish side with the most room for the probe rod, or the access direction."""
-    if preferred is not None:
-        side = preferred - np.dot(preferred, tangent) * tangent
-        if np.linalg.norm(side) > 1e-6:
-            return side / np.linalg.norm(side)
-    u = any_perpendicular(tangent)
-    w = np.cross(tangent, u)
-    ang = np.radians(np.arange(0, 360, 45))
-    sides = np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * w
-    # Three places along the run, eight sides each, in one query.
-    k = len(points_m) - 1
-    probes = points_m[[k // 4, k // 2, (3 * k) // 4]] if k >= 2 else points_m[:1]
-    tips = (probes[:, None, :] + sides[None, :, :] * (radius_m + options.standoff_m)).reshape(-1, 3)
-    gaps = obstacles.rod_clearance_m(tips, np.tile(sides, (len(probes), 1)), options.probe).reshape(len(probes), len(sides))
-    clear = (gaps >= options.probe.clearance_m).sum(axis=0)
-    # Prefer sides that are not below the pipe: a handle from below is awkward and often blocked.
-    below = np.maximum(0.0, -(sides @ UP_WORLD))
-    score = clear * 10.0 - below + 1e-3 * gaps.min(axis=0)
-    return np.asarray(sides[int(np.argmax(score))], dtype=np.float64)
+    chosen = _preferred_side(tangent, preferred)
+    if chosen is not None:
+        return chosen
+    sides, tips = _side_candidates(points_m, tangent, radius_m, options)
+    gaps = obstacles.rod_clearance_m(tips, np.tile(sides, (len(tips) // len(sides), 1)), options.probe)
+    return _best_side(sides, gaps.reshape(-1, len(sides)), options)
+
+
+def _first_vertical_run(runs: list[PipeRun]) -> tuple[PipeRun, FloatArray] | None:
+    vertical = [r for r in runs if r.orientation == "vertical"]
+    if not vertical:
+        return None
+    v = vertical[0].points_world_m
+    return vertical[0], (v[-1] - v[0]) / np.linalg.norm(v[-1] - v[0])
+
+
+def working_sides(
+    pipes: list[PipeSpec], world: WorldLayout, obstacles: ObstacleIndex, options: GenerationOptions
+) -> dict[str, FloatArray]:
+    """Each pipe's working side (:func:`pipe_segments`) for every pipe with a vertical run, in one collision query.
+
+    Thousands of vertical runs each asking for 24 probe poses would spend their time
+    on per-query overhead.
+    """
+    out: dict[str, FloatArray] = {}
+    asks: list[tuple[str, FloatArray, int]] = []
+    tips_all: list[FloatArray] = []
+    handles_all: list[FloatArray] = []
+    for pipe in pipes:
+        first = _first_vertical_run(world.runs[pipe.id])
+        if first is None:
+            continue
+        run, tangent = first
+        access = None if pipe.attributes.access_direction is None else np.asarray(pipe.attributes.access_direction)
+        chosen = _preferred_side(tangent, access)
+        if chosen is not None:
+            out[pipe.id] = chosen
+            continue
+        sides, tips = _side_candidates(run.points_world_m, tangent, run.radius_m, options)
+        asks.append((pipe.id, sides, len(tips)))
+        tips_all.append(tips)
+        handles_all.append(np.tile(sides, (len(tips) // len(sides), 1)))
+    if asks:
+        gaps = obstacles.rod_clearance_m(np.concatenate(tips_all), np.concatenate(handles_all), options.probe)
+        k = 0
+        for pipe_id, sides, n in asks:
+            out[pipe_id] = _best_side(sides, gaps[k : k + n].reshape(-1, len(sides)), options)
+            k += n
+    return out
 
 
 def pipe_segments(
-    pipe: PipeSpec, runs: list[PipeRun], obstacles: ObstacleIndex, options: GenerationOptions
+    pipe: PipeSpec,
+    runs: list[PipeRun],
+    obstacles: ObstacleIndex,
+    options: GenerationOptions,
+    working_side: FloatArray | None = None,
 ) -> tuple[list[PathSegment], list[str]]:
-    """One segment per run: straight along the top zenith, or plunging beside the axis (bends as one curve)."""
+    """One segment per run: straight along the top zenith, or plunging beside the axis (bends as one curve).
+
+    ``working_side`` is the pipe's side from :func:`working_sides` when the caller has it.
+    """
     segs: list[PathSegment] = []
     warnings: list[str] = []
     access = None if pipe.attributes.access_direction is None else np.asarray(pipe.attributes.access_direction)
     # One working side for the whole pipe, so its plunging runs and bends join up: the
     # most open side of its first vertical run, else the top.
-    vertical = [r for r in runs if r.orientation == "vertical"]
-    if vertical:
-        v = vertical[0].points_world_m
-        side_of_pipe = _open_side(
-            v, (v[-1] - v[0]) / np.linalg.norm(v[-1] - v[0]), obstacles, options, vertical[0].radius_m, access
-        )
+    first = _first_vertical_run(runs)
+    if working_side is not None:
+        side_of_pipe = working_side
+    elif first is not None:
+        side_of_pipe = _open_side(first[0].points_world_m, first[1], obstacles, options, first[0].radius_m, access)
     else:
         side_of_pipe = UP_WORLD if access is None else access
     for run in runs:
@@ -440,11 +510,19 @@ def split_reachable(segment: PathSegment, ok: np.ndarray) -> list[PathSegment]:
 
 
 def raw_segments(
-    component: ComponentSpec, world: WorldLayout, obstacles: ObstacleIndex, options: GenerationOptions
+    component: ComponentSpec,
+    world: WorldLayout,
+    obstacles: ObstacleIndex,
+    options: GenerationOptions,
+    sides: Mapping[str, FloatArray] | None = None,
 ) -> tuple[list[PathSegment], list[str]]:
-    """Stage 3 generation for one component, before unreachable poses are filtered."""
+    """Stage 3 generation for one component, before unreachable poses are filtered.
+
+    ``sides``: the pipes' working sides from :func:`working_sides`, if computed beforehand.
+    """
     if isinstance(component, PipeSpec):
-        return pipe_segments(component, world.runs[component.id], obstacles, options)
+        side = None if sides is None else sides.get(component.id)
+        return pipe_segments(component, world.runs[component.id], obstacles, options, side)
     return fitting_segments(component, world, obstacles, options)
 
 

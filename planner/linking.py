@@ -122,22 +122,41 @@ class Transit:
 
 
 def straight_moves_clear(
-    a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, obstacles: ObstacleIndex, probe: ProbeBody, step_m: float
+    a: FloatArray,
+    da: FloatArray,
+    b: FloatArray,
+    db: FloatArray,
+    obstacles: ObstacleIndex,
+    probe: ProbeBody,
+    step_m: float,
+    skip_start: bool = False,
+    skip_end: bool | np.ndarray = False,
 ) -> np.ndarray:
-    """For M straight moves (all ``(M, 3)``): whether the rod stays clear along each, in one batched query."""
+    """For M straight moves (all ``(M, 3)``): whether the rod stays clear along each, in one batched query.
+
+    ``skip_start`` / ``skip_end`` (a bool or ``(M,)``) leave out a move's first / last
+    pose, for callers that know it is clear (a checked pose, or the end of a checked leg).
+    """
     m = len(a)
     if m == 0:
         return np.zeros(0, dtype=bool)
     n = np.maximum(2, np.ceil(np.linalg.norm(b - a, axis=1) / step_m).astype(np.int64) + 1)
     move = np.repeat(np.arange(m), n)
     k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    keep = np.ones(len(k), dtype=bool)
+    if skip_start:
+        keep &= k > 0
+    keep &= ~(np.broadcast_to(skip_end, (m,))[move] & (k == n[move] - 1))
+    move, k = move[keep], k[keep]
     s = (k / (n[move] - 1))[:, None]
     p = a[move] + s * (b[move] - a[move])
     d = (1 - s) * da[move] + s * db[move]
     norm = np.linalg.norm(d, axis=1, keepdims=True)
     d = np.where(norm > 1e-6, d / np.where(norm > 1e-6, norm, 1.0), da[move])
     hit = obstacles.rod_collides(p, -d, probe)
-    return ~np.logical_or.reduceat(hit, np.r_[0, np.cumsum(n)[:-1]])
+    blocked = np.zeros(m, dtype=bool)
+    blocked[move[hit]] = True
+    return ~blocked
 
 
 def _legs_clear(
@@ -147,9 +166,15 @@ def _legs_clear(
     step_m: float,
     per: int,
 ) -> np.ndarray:
-    """Check many moves made of ``per`` legs each (legs listed move by move) in one batch."""
+    """Check many moves made of ``per`` legs each (legs listed move by move) in one batch.
+
+    A move's first pose and last pose are known clear (planned poses), and each leg
+    starts where the last one ended: so every leg leaves out its start, and the last
+    leg its end too.
+    """
     a, b, da, db = (np.array([leg[k] for leg in legs]).reshape(-1, 3) for k in range(4))
-    ok = straight_moves_clear(a, da, b, db, obstacles, probe, step_m)
+    last_leg = (np.arange(len(a)) % per) == per - 1
+    ok = straight_moves_clear(a, da, b, db, obstacles, probe, step_m, skip_start=True, skip_end=last_leg)
     return np.asarray(ok.reshape(-1, per).all(axis=1))
 
 
@@ -167,6 +192,9 @@ def plan_transits(
     options: TransitOptions,
 ) -> list[Transit]:
     """Collision-checked moves from poses (a, da) to (b, db), all ``(M, 3)``, checked in batches.
+
+    Both ends are planned poses that the caller has found clear (reachability), so
+    they are not checked again.
 
     Each move is straight if it can be. Else, in this order, the first route that is
     clear: back off along the handle by a growing clearance, cross there and come

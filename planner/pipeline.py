@@ -19,7 +19,7 @@ from planner.catalog import FeatureCatalog
 from planner.chains import Link, links_from_ports
 from planner.collision import ObstacleIndex
 from planner.errors import InputError, Problem
-from planner.generation import GenerationOptions, PathSegment, filter_reachable, raw_segments
+from planner.generation import GenerationOptions, PathSegment, filter_reachable, raw_segments, working_sides
 from planner.geometry import WorldLayout, build_world
 from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, feature_site, run_site
@@ -257,8 +257,9 @@ def plan_world(
     t1 = time.perf_counter()
     raw: dict[str, list[PathSegment]] = {}
     gen_warnings: list[str] = []
+    sides = working_sides(layout.pipes, world, obstacles, options.generation)
     for c in layout.components:
-        raw[c.id], w = raw_segments(c, world, obstacles, options.generation)
+        raw[c.id], w = raw_segments(c, world, obstacles, options.generation, sides)
         gen_warnings += w
     reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation)
     progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")

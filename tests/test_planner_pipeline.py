@@ -161,7 +161,8 @@ def test_mode_that_breaks_the_rules_is_refused_unless_forced() -> None:
     data["components"][2]["attributes"]["force"] = True
     forced = plan_of(data)
     assert any("forced mode 'straight'" in w and "pipe_bend" in w for w in forced.warnings)
-    assert all(s.kind == "straight" for s in inspection_segments(forced, "pipe_bend"))
+    # The forced path is kept; repair may only hold dwells on it (a hold is not a path).
+    assert {s.kind for s in inspection_segments(forced, "pipe_bend")} - {"dwell"} == {"straight"}
 
 
 def test_admissible_alternative_needs_no_force() -> None:
