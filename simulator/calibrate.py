@@ -36,7 +36,7 @@ import sys
 from dataclasses import asdict, fields
 
 import numpy as np
-from scipy.optimize import brentq, least_squares
+from scipy.optimize import brentq, least_squares, minimize
 
 from rules.margin import sm_kons
 from rules.velocity import REPRESENTATIVE_BASE_M, retained_fraction_profile, retained_fraction_triangle
@@ -65,28 +65,53 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "gap_unevenness": (0.01, 0.99),
     "coanda_froude": (2.0, 200.0),
     "sample_offset_fraction": (0.05, 4.0),
+    "wrap_m": (1e-4, 0.05),
+    "wrap_length_m": (0.002, 0.08),
 }
 FITTED = tuple(BOUNDS)
 START: dict[str, float] = {
-    "sigma0_m": 0.00633552,
-    "spread": 0.1222,
-    "rise_speed_m_s": 0.0199761,
-    "capture_velocity_m_s": 0.423217,
-    "cling_strength": 2.21946,
-    "cling_length_m": 0.0046933,
-    "jet_length_coeff": 0.758743,
-    "wall_layer_m": 0.00106338,
-    "wall_layer_spread": 0.002,
-    "wall_layer_length_m": 0.00423656,
-    "intensity_attached": 0.119392,
-    "intensity_free": 0.13177,
-    "correlation_time_s": 3.00163,
-    "gap_unevenness": 0.151536,
-    "coanda_froude": 20.0,
-    "sample_offset_fraction": 1.0,
+    "sigma0_m": 0.00536454,
+    "spread": 0.147968,
+    "rise_speed_m_s": 0.0331631,
+    "capture_velocity_m_s": 0.830164,
+    "cling_strength": 2.40112,
+    "cling_length_m": 0.00813963,
+    "jet_length_coeff": 0.677118,
+    "wall_layer_m": 0.000237578,
+    "wall_layer_spread": 0.00126258,
+    "wall_layer_length_m": 0.014117,
+    "intensity_attached": 0.0845837,
+    "intensity_free": 0.2,
+    "correlation_time_s": 4.60661,
+    "gap_unevenness": 0.115772,
+    "coanda_froude": 14.3053,
+    "sample_offset_fraction": 0.375756,
+    "wrap_m": 0.0365967,
+    "wrap_length_m": 0.0346485,
 }
-"""Fixed start of the fit: the optimum of a first run from engineering guesses (a thin 1 mm wall layer, 6 mm
-source cloud), with ``wall_layer_spread`` added near zero; a rerun from here reproduces the file."""
+"""Fixed start of the fit. How it was reached: from the previous calibration (before the wrap and the
+mass-conserving azimuthal normalisation) the wrap was added (2 cm round the pipe at the orifice, decaying over 1 cm)
+and the wall layer thinned so that its tail no longer reaches 5 mm; two trust-region runs (12 and 30 iterations)
+stalled at cost ~260 in a rough landscape (puffs are laid in discrete steps), with the free-plume intensity reset
+from a spurious 0.89 to 0.2 between them; one-at-a-time scans of the 10 mm/s rows then moved the sample offset to
+0.3 capture radii, the wall pull's range to 9 mm and the rise speed to 3.3 cm/s (cost 32.6); ``--powell`` from
+there reached cost 24.6 (90 evaluations) with the wrap applied round every pipe. That optimum is this start: the
+wrap is now level-only (scaled by |axis . up|: it does not run down round a horizontal pipe), and the file comes
+from ``--powell`` from here; a rerun reproduces it. (A run that also moved the capture velocity, the spread and the
+layer width, with the slit spreads as band residuals, reached cost 19.0 but left the slit spreads where they were
+and moved the fitting's loop row out of the paper's scatter; not kept.)"""
+POWELL = (
+    "sample_offset_fraction",
+    "rise_speed_m_s",
+    "cling_length_m",
+    "coanda_froude",
+    "wrap_m",
+    "wrap_length_m",
+    "sigma0_m",
+    "intensity_free",
+    "intensity_attached",
+)
+"""Parameters the derivative-free refinement (``--powell``) moves; the rest stay at :data:`START`."""
 REPETITIONS = 40
 SEED = 20240601
 MS_NEGLIGIBLE_RETAINED = 0.95
@@ -108,6 +133,8 @@ WHAT = {
     "gap_unevenness": "gap outflow share round the circle ~ 1 + e cos(angle from the dominant direction)",
     "coanda_froude": "wall attachment: a share 1/(1 + (Fr/coanda_froude)^4) of the outflow leaves along the surface",
     "sample_offset_fraction": "the probe samples this many capture radii ahead of its tip along its axis",
+    "wrap_m": "the wrap: extra width round the pipe of the wall-attached gas at the orifice (decays with wrap_length_m)",
+    "wrap_length_m": "plume path over which the wrap decays",
     "clearance_factor": "the plume centre keeps this many normal widths off a surface",
     "max_path_m": "plume path followed from the orifice",
 }
@@ -226,7 +253,7 @@ def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) 
             "paper Sec. rules:model: a straight scan over the upward hole retains ~70 % / ~21 % at 20 mm/s (T90 1 s / 8 s)",
         ],
         "not_fitted_to": "the 30 mm/s rows (withheld; predicted)",
-        "optimiser": f"scipy.optimize.least_squares (trf, bounded, log parameters) from calibrate.START; {nfev} evaluations; {status}",
+        "optimiser": f"scipy.optimize (log parameters, bounded) from calibrate.START; {nfev} evaluations; {status}",
         "repetitions": REPETITIONS,
         "seed": SEED,
         "cost": cost,
@@ -262,6 +289,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m simulator.calibrate", description=__doc__.splitlines()[0])
     ap.add_argument("--max-evaluations", type=int, default=60, help="trust-region iterations (each ~14 evaluations)")
     ap.add_argument("--dry-run", action="store_true", help="print the residuals of the current calibration only")
+    ap.add_argument(
+        "--powell", action="store_true", help="derivative-free Powell over calibrate.POWELL from START (rough landscapes)"
+    )
     args = ap.parse_args(argv)
     if args.dry_run:
         from simulator.calibration import CALIBRATION
@@ -284,10 +314,26 @@ def main(argv: list[str] | None = None) -> int:
             print(f"cost {c:.3f}", file=sys.stderr, flush=True)
         return r
 
-    sol = least_squares(fun, x0, bounds=(lo, hi), method="trf", diff_step=0.03, x_scale=1.0, max_nfev=args.max_evaluations)
+    if args.powell:
+        idx = [FITTED.index(n) for n in POWELL]
+
+        def cost(y: np.ndarray) -> float:
+            x = x0.copy()
+            x[idx] = y
+            r = fun(x)
+            return 0.5 * float(r @ r)
+
+        res = minimize(
+            cost, x0[idx], method="Powell", bounds=list(zip(lo[idx], hi[idx], strict=True)),
+            options={"maxfev": args.max_evaluations, "xtol": 0.01, "ftol": 1e-3},
+        )  # fmt: skip
+        nfev, status = int(res.nfev), f"Powell over {', '.join(POWELL)}; {res.message}"
+    else:
+        sol = least_squares(fun, x0, bounds=(lo, hi), method="trf", diff_step=0.03, x_scale=1.0, max_nfev=args.max_evaluations)
+        nfev, status = int(sol.nfev), str(sol.message)
     params = params_from_vector(best_x[0], base)
     r = residuals(params, verbose=True)
-    write_calibration(params, 0.5 * float(r @ r), int(sol.nfev), sol.message)
+    write_calibration(params, 0.5 * float(r @ r), nfev, status)
     print(json.dumps(asdict(params), indent=2))
     return 0
 

@@ -55,6 +55,11 @@ class FieldParams:
     20 mln/min), the rest as the jet (directed at 100 mln/min). 0: no attached share."""
     sample_offset_fraction: float = 1.0
     """The probe samples this many capture radii ahead of its tip along its axis (never into the body)."""
+    wrap_m: float = 0.0
+    """The wrap: extra width round the pipe (arc) of the wall-attached gas at the orifice, where the slow outflow
+    spreads round the component before it rises; 0: the attached gas is as wide round the pipe as along it."""
+    wrap_length_m: float = 0.01
+    """Plume path over which the wrap decays (the rising layer narrows to its own spread)."""
 
     def with_values(self, **values: float) -> FieldParams:
         return replace(self, **values)

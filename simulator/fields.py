@@ -111,6 +111,7 @@ def evaluate_puffs_many(
         amplitude_ppm=cat("amplitude_ppm"),
         intensity=cat("intensity"),
         sigma_normal_m=cat("sigma_normal_m") if has_layer else None,
+        sigma_azimuth_m=cat("sigma_azimuth_m") if all(p.sigma_azimuth_m is not None for p in many) else None,
         attached=cat("attached") if has_layer else None,
     )
     conc, inten = _evaluate_segments(merged, _as_points(points_world_m), probe_axes_world, starts, [p.cap_ppm for p in many])
@@ -202,10 +203,11 @@ def _wall_layer_exponent(ps: FloatArray, radial: FloatArray, rho: FloatArray, pu
     zp = (ps - puffs.local_point_m) @ a
     cos_dphi = np.clip((radial / rho[:, None]) @ (radk / rhok[:, None]).T, -1.0, 1.0)
     arc = 0.5 * (rho[:, None] + rhok[None]) * np.arccos(cos_dphi)
-    dt2 = arc**2 + (zp[:, None] - zk[None]) ** 2
     dn = rho[:, None] - rhok[None]
     sig_t, sig_n = puffs.sigma_m[k], puffs.sigma_normal_m[k]
-    return np.asarray(0.5 * dt2 / sig_t[None] ** 2 + 0.5 * dn**2 / sig_n[None] ** 2, dtype=np.float64)
+    sig_az = sig_t if puffs.sigma_azimuth_m is None else puffs.sigma_azimuth_m[k]
+    expo = 0.5 * arc**2 / sig_az[None] ** 2 + 0.5 * (zp[:, None] - zk[None]) ** 2 / sig_t[None] ** 2
+    return np.asarray(expo + 0.5 * dn**2 / sig_n[None] ** 2, dtype=np.float64)
 
 
 def _geodesic_d2(ps: FloatArray, radial: FloatArray, rho: FloatArray, puffs: Puffs, R: float) -> FloatArray:

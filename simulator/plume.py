@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import erf as _erf
 
 from rules.froude import froude_number_from_velocity
 from simulator.bodies import Cylinder, stack_cylinders
@@ -77,11 +78,18 @@ class Puffs:
     """(P,) bool: the puff lies in the wall layer (anisotropic, measured in the local cylinder's coordinates)."""
     sample_offset_m: float | None = None
     """How far ahead of the tip, along the probe axis, the probe samples; None: ``capture_radius_m``."""
+    sigma_azimuth_m: FloatArray | None = None
+    """(P,) width round the local cylinder (arc) of wall-attached puffs, incl. aspiration; None: ``sigma_m``."""
 
     @property
     def reach_m(self) -> float:
         """Distance from the leak beyond which every puff is below 1e-3 of its peak (3.7 sigma)."""
         return float(np.max(np.linalg.norm(self.centres_world_m - self.origin_world_m, axis=1) + 3.7 * self.sigma_m))
+
+
+def erf_array(x: FloatArray) -> FloatArray:
+    """Elementwise error function ``(N,)`` (scipy), typed."""
+    return np.asarray(_erf(x), dtype=np.float64)
 
 
 def capture_radius_m(sensor: SensorProfile, params: FieldParams) -> float:
@@ -225,7 +233,7 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
         lay = np.minimum(params.wall_layer_m + params.wall_layer_spread * s, sig_t)  # the layer entrains and thickens
         return np.asarray(lay + (sig_t - lay) * np.exp(-s / params.wall_layer_length_m), dtype=np.float64)
 
-    centres, sigmas, sigmas_n, volumes, attached = [], [], [], [], []
+    centres, sigmas, sigmas_n, volumes, attached, path_s = [], [], [], [], [], []
     s = np.zeros(nb)
     d_prev = d0.copy()
     while True:
@@ -242,6 +250,7 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
         sigmas_n.append(sigma_n.copy())
         volumes.append(q_h2_m3_s * shares * ds_puff / speed)
         attached.append(sd < (params.clearance_factor + 1.0) * sigma_n + 1e-4)
+        path_s.append(s.copy())
         # Advance one puff spacing in substeps, bending, clinging and sliding round the body.
         ds = ds_puff / SUBSTEPS_PER_PUFF
         for _ in range(SUBSTEPS_PER_PUFF):
@@ -269,17 +278,31 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     sig_n = np.concatenate(sigmas_n)
     vol = np.concatenate(volumes)
     att = np.concatenate(attached)
+    s_puff = np.concatenate(path_s)
 
     r_a = capture_radius_m(sensor, params)
+    ref = leak.position_world_m + (leak.radius_m or 0.0) * leak.radial_outflow_world
+    lp, la, lr = _local_cylinder(leak, ref)
+    att = att & (lr > 0)
     sig_eff = np.sqrt(sig**2 + r_a**2)
     sig_n_eff = np.where(att, np.sqrt(sig_n**2 + r_a**2), sig_eff)
-    amp_ppm = 1e6 * vol / ((2 * math.pi) ** 1.5 * sig_eff**2 * sig_n_eff)
+    # The wrap: near the orifice the slow, wall-attached gas spreads round the pipe (wider in azimuth than along
+    # it) before the rising layer narrows to its own spread; it decays over wrap_length_m of plume path. Only
+    # round a vertical axis is the way round level: round a horizontal pipe it would run down against buoyancy
+    # (there the attached gas rises round the pipe as the plume path already traces), so it scales with |axis . up|.
+    level = abs(float(np.dot(la, up)))
+    wrap = params.wrap_m * level * np.exp(-s_puff / max(params.wrap_length_m, 1e-6))
+    sig_az_eff = np.where(att, np.sqrt(sig**2 + wrap**2 + r_a**2), sig_eff)
+    amp_ppm = 1e6 * vol / ((2 * math.pi) ** 1.5 * sig_eff * sig_az_eff * sig_n_eff)
+    if att.any():
+        # Mass conserved round the pipe: the azimuthal Gaussian lives on a circle (arc ±pi rho), not a line.
+        rel = c[att] - lp
+        rho_k = np.linalg.norm(rel - np.outer(rel @ la, la), axis=1)
+        amp_ppm[att] /= erf_array(math.pi * rho_k / (math.sqrt(2.0) * sig_az_eff[att]))
     inten = np.where(att, params.intensity_attached, params.intensity_free)
     q_sample = float(m3_s_from_mln_min(sensor.aspirated_flow_sccm))
     cap = 1e6 * q_h2_m3_s / q_sample if q_sample > 0 else math.inf
-    ref = leak.position_world_m + (leak.radius_m or 0.0) * leak.radial_outflow_world
-    lp, la, lr = _local_cylinder(leak, ref)
     return Puffs(
         c, sig_eff, amp_ppm, inten, cap, lp, la, lr, r_a, leak.position_world_m.copy(), body_s, body_e, body_r,
-        sig_n_eff, att & (lr > 0), params.sample_offset_fraction * r_a,
+        sig_n_eff, att, params.sample_offset_fraction * r_a, sig_az_eff,
     )  # fmt: skip

@@ -33,16 +33,21 @@ def test_10_mm_s_rows_within_the_reported_scatter(key: tuple[str, str, str]) -> 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="model gap: the far-side footprint at 5 mm stand-off is too long along the pipe (30/10 mm/s ratio "
-    "~0.84, a failure needs < ~0.49); see docs/physics.md 'Known gaps'",
+    reason="model gap: at 30 mm/s the far-side straight scan is predicted at the threshold (SM_kons ~1.0, ~95 % of "
+    "passes detect), not below it; see docs/physics.md 'Known gaps'",
 )
-def test_vertical_pipe_straight_loses_margin_and_fails_at_30() -> None:
+def test_vertical_pipe_straight_fails_at_30() -> None:
+    """Paper Sec. res:dynamic:vertical: at 30 mm/s and 20 mln/min the straight scan fails."""
+    fast = run_case("vertical_pipe", "straight", "axial", 30.0)
+    assert fast.sm_kons < 1.0
+
+
+def test_vertical_pipe_straight_loses_margin_markedly_at_30() -> None:
+    """The far-side reading at 5 mm is the wrap near the leak height (short along the pipe): the margin halves."""
     slow = run_case("vertical_pipe", "straight", "axial", 10.0)
     fast = run_case("vertical_pipe", "straight", "axial", 30.0)
     assert slow.sm_kons > 1.0
-    assert fast.sm_kons < slow.sm_kons  # holds
-    assert fast.sm_kons < 0.8 * slow.sm_kons  # does not: the model predicts about 0.84
-    assert fast.sm_kons < 1.0  # does not: the model predicts about 1.7
+    assert fast.sm_kons < 0.6 * slow.sm_kons
 
 
 def test_vertical_pipe_straight_loses_margin_with_speed() -> None:
@@ -55,8 +60,8 @@ def test_vertical_pipe_straight_loses_margin_with_speed() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="model gap: the sideways (90°) hole reads about 93 ppm on the zenith at 30 mm/s (it detects at 10 mm/s); "
-    "see docs/physics.md 'Known gaps'",
+    reason="model gap: at 30 mm/s the zenith pass reads 103-126 ppm per direction (downward hole lowest), so some "
+    "passes fall below 100 (they all detect at 10 mm/s); see docs/physics.md 'Known gaps'",
 )
 def test_horizontal_pipe_vertical_probe_detects_every_direction_at_30() -> None:
     """Paper Sec. res:dynamic:orientation: the vertical probe detected every combination above 100 ppm."""

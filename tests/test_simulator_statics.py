@@ -8,8 +8,8 @@ from simulator.calibration import CALIBRATION
 from simulator.statics import STATEMENTS, Statement
 
 NOT_MET = {
-    "vertical_hole_100_region_height_m": "the 100 mln/min jet's above-threshold region on its side is ~2.9 cm high, not < 2 cm",
-    "slit_20_radial_spread_m": "the 20 mln/min slit's detectable field reaches ~1.9 cm out, not ~1 cm",
+    "vertical_hole_100_region_height_m": "the 100 mln/min jet's above-threshold region on its side is ~2.4 cm high, not < 2 cm",
+    "slit_100_radial_spread_m": "the 100 mln/min slit's detectable field reaches ~1.65 cm out, not 2.5-3 cm (docs/physics.md)",
     "ms_slit_standoff_m": "the isotropic source cloud cannot confine the mass spectrometer's field to 0.25 cm (docs/physics.md)",
 }
 
