@@ -25,7 +25,8 @@ from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, feature_site, run_site
 from planner.linking import Transit, TransitOptions, order_segments, plan_transits
 from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
-from planner.ordering import STRATEGIES, Node, Visit
+from planner.order_worker import start_order
+from planner.ordering import STRATEGIES, Node
 from planner.plan import OrderStep, Plan, Segment, pose_steps
 from planner.speeds import SpeedDesign, SpeedDesigner
 from rules.table import TABLE_SENSOR
@@ -247,14 +248,13 @@ def plan_world(
     layout_data: dict[str, Any] | None = None,
 ) -> Plan:
     sensor = sensor_from(catalog, options.sensor)
-    obstacles = ObstacleIndex(world.bodies, layout.mounting_planes)
     strategy = options.strategy or layout.strategy
     t0 = time.perf_counter()
     nodes, links = ordering_nodes(world)
-    order_fn = STRATEGIES[strategy]
-    visits: list[Visit] = order_fn(nodes, layout.start_world_m, links, time_budget_s=options.order_time_budget_s)
-    progress(f"order: {len(visits)} components by '{strategy}' in {time.perf_counter() - t0:.2f} s")
+    # Stage 2 needs only the nodes: on a large layout it runs in a worker while stage 3 runs here.
+    collect_order = start_order(strategy, nodes, layout.start_world_m, links, options.order_time_budget_s)
     t1 = time.perf_counter()
+    obstacles = ObstacleIndex(world.bodies, layout.mounting_planes)
     raw: dict[str, list[PathSegment]] = {}
     gen_warnings: list[str] = []
     sides = working_sides(layout.pipes, world, obstacles, options.generation)
@@ -263,6 +263,9 @@ def plan_world(
         gen_warnings += w
     reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation)
     progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")
+    visits, in_worker = collect_order()
+    where = "in a worker, alongside generation" if in_worker else "in-process"
+    progress(f"order: {len(visits)} components by '{strategy}' ({where}), ready {time.perf_counter() - t0:.2f} s after the start")
     t2 = time.perf_counter()
     designer = SpeedDesigner(sensor, options.required_margin, options.speed_floor_m_s, options.repetitions, options.seed)
     asm = _Assembler(options)

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.chains import Link, chains
-from planner.ordering import Node, lowest_point, order_bottom_up, order_manual, order_nearest, transit_length_m
+from planner.ordering import Node, Visit, lowest_point, order_bottom_up, order_manual, order_nearest, transit_length_m
 
 
 def random_nodes(rng: np.random.Generator, n: int, pipe_share: float = 0.5) -> list[Node]:
@@ -142,3 +142,43 @@ def test_chains_follow_pipes_through_unions_and_stop_at_tees() -> None:
     chain = next(g for g in groups if len(g) == 3)
     # Walking 0 -> 1 -> 2 enters pipe 2 at its "a" end; walking backwards enters at "b".
     assert chain in ([(0, False), (1, False), (2, False)], [(2, True), (1, False), (0, True)])
+
+
+def _same_visits(a: list[Visit], b: list[Visit]) -> bool:
+    return [(v.component_id, v.reversed) for v in a] == [(v.component_id, v.reversed) for v in b] and all(
+        np.array_equal(x.entry_m, y.entry_m) and np.array_equal(x.exit_m, y.exit_m) for x, y in zip(a, b, strict=True)
+    )
+
+
+def _worker_job(n: int) -> tuple[list[Node], np.ndarray]:
+    rng = np.random.default_rng(5)
+    return random_nodes(rng, n), np.zeros(3)
+
+
+def test_a_large_layout_is_ordered_by_a_worker_process_with_the_same_result(monkeypatch: pytest.MonkeyPatch) -> None:
+    from planner import order_worker
+
+    nodes, start = _worker_job(8)  # exact solver: the same order wherever it runs
+    monkeypatch.setattr(order_worker, "WORKER_MIN_NODES", 1)
+    visits, in_worker = order_worker.start_order("nearest", nodes, start, [], 1.0)()
+    assert in_worker
+    assert _same_visits(visits, order_nearest(nodes, start))
+
+
+def test_a_failing_worker_falls_back_to_ordering_in_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    from planner import order_worker
+
+    nodes, start = _worker_job(8)
+    monkeypatch.setattr(order_worker, "WORKER_MIN_NODES", 1)
+    monkeypatch.setattr(order_worker.sys, "executable", "/bin/false")  # starts, then exits 1 with no answer
+    visits, in_worker = order_worker.start_order("nearest", nodes, start, [], 1.0)()
+    assert not in_worker
+    assert _same_visits(visits, order_nearest(nodes, start))
+
+
+def test_small_layouts_and_manual_orders_stay_in_process() -> None:
+    from planner import order_worker
+
+    nodes, start = _worker_job(20)
+    assert order_worker.start_order("nearest", nodes, start, [], 1.0)()[1] is False
+    assert order_worker.start_order("manual", nodes, start, [], 1.0)()[1] is False
