@@ -6,10 +6,13 @@ cylinders (:mod:`simulator.bodies`). The rod is sampled as spheres of its radius
 the first one touching the tip, so a probe whose tip stands off a surface it points
 at is clear while one whose side grazes a nut is not.
 
-A layout has hundreds of thousands of poses, so the index is a voxel hash: each
-voxel lists the cylinder chunks that come within ``PAD_M`` of it. A sample in an
-empty voxel is clear without any distance computed; the rest are measured exactly
-against the few chunks their voxel lists.
+A layout has hundreds of thousands of poses, so the index is a voxel grid: each
+voxel lists the cylinders that come within ``PAD_M`` of it, found through a dense
+table of 4x4x4-voxel bricks (O(1) per point; a dense table of voxels would not fit).
+A sample in an empty voxel is clear without any distance computed; the rest are
+measured exactly against the few cylinders their voxel lists. Yes/no questions
+(:meth:`ObstacleIndex.rod_collides`) first try a sparser chain of larger spheres
+that covers the exact one, and measure exactly only the poses it cannot clear.
 """
 
 from __future__ import annotations
@@ -110,7 +113,7 @@ class ObstacleIndex:
         self._build_voxels()
 
     def _build_voxels(self) -> None:
-        """Voxel -> cylinders within PAD_M, built from short chunks so long pipes get tight boxes.
+        """Voxel -> cylinders within PAD_M; oblique cylinders are cut into short chunks so each gets a tight box.
 
         Distances are always measured to the whole cylinder (a chunk's cut faces are
         not surfaces).
@@ -124,7 +127,9 @@ class ObstacleIndex:
             self._build_tables()
             return
         length = np.linalg.norm(self.ends - self.starts, axis=1)
-        n_chunks = np.maximum(1, np.ceil(length / self.CHUNK_M).astype(np.int64))
+        # An axis-aligned cylinder's box is tight whatever its length; only oblique ones are cut into chunks.
+        axis_share = np.abs(self.ends - self.starts).max(axis=1) / np.where(length > 0, length, 1.0)
+        n_chunks = np.where(axis_share > 1 - 1e-9, 1, np.maximum(1, np.ceil(length / self.CHUNK_M).astype(np.int64)))
         parent = np.repeat(np.arange(len(self.radii)), n_chunks)
         k = np.arange(int(n_chunks.sum())) - np.repeat(np.cumsum(n_chunks) - n_chunks, n_chunks)
         f0 = (k / n_chunks[parent])[:, None]

@@ -20,6 +20,9 @@ def _scene(seed: int) -> tuple[ObstacleIndex, list[Cylinder], MountingPlane]:
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         cylinders.append(Cylinder(start, start + axis * rng.uniform(0.01, 0.4), float(rng.uniform(0.003, 0.02))))
+    for k in range(30):  # axis-aligned ones too, as plants mostly are (indexed whole, not in chunks)
+        start = rng.uniform(-0.2, 0.2, 3)
+        cylinders.append(Cylinder(start, start + np.eye(3)[k % 3] * rng.uniform(0.01, 0.4), float(rng.uniform(0.003, 0.02))))
     floor = MountingPlane("floor", np.array([0.0, 0.0, -0.25]), np.array([0.0, 0.0, 1.0]))
     return ObstacleIndex({"c": cylinders}, [floor]), cylinders, floor
 
