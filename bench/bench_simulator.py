@@ -28,6 +28,8 @@ from simulator.sensor import XXS_H2
 
 CALLS = 1250
 """x 8 outflow directions = 10,000 leak passes."""
+REPEATS = 3
+"""Each 10,000-pass figure is the median of this many runs (the machine is shared)."""
 
 
 def median_s(fn: Callable[[], object], n: int = 7) -> float:
@@ -130,17 +132,12 @@ def main() -> None:
         for name, fn in (
             ("same local loop", lambda lookup=lookup: repeated_fitting(lookup, False)),
             ("local loops differ", lambda lookup=lookup: repeated_fitting(lookup, True)),
+            ("sparse: a new path every call", lambda lookup=lookup: sparse(lookup)),
         ):
-            results[lookup, name] = fn()
-            print(f"10,000 leak passes, distinct leak objects ({name}), {lookup}: {results[lookup, name]:.2f} s")
-    sparse_calls = {"direct": CALLS, "grid": CALLS}
-    for lookup, n in sparse_calls.items():
-        dt = sparse(lookup, n)
-        results[lookup, "sparse"] = dt * CALLS / n
-        note = "" if n == CALLS else f" (measured on {n * 8:,} passes, scaled)"
-        print(f"10,000 leak passes, sparse: a new path every call, {lookup}: {results[lookup, 'sparse']:.2f} s{note}")
+            results[lookup, name] = statistics.median(fn() for _ in range(REPEATS))
+            print(f"10,000 leak passes, {name}, {lookup}: {results[lookup, name]:.2f} s (median of {REPEATS})")
         print(f"  local grids hold {grid_cache_nbytes() / 2**20:.1f} MiB (budget {GRID_MEMORY_BUDGET_BYTES / 2**20:.0f} MiB)")
-    for name in ("same local loop", "local loops differ", "sparse"):
+    for name in ("same local loop", "local loops differ", "sparse: a new path every call"):
         print(f"ratio grid/direct ({name}): {results['grid', name] / results['direct', name]:.1f}")
 
 

@@ -168,7 +168,7 @@ def _enforce_grid_budget() -> None:
 class _LeakMemo:
     """What one leak object remembers: its world-frame puffs, its local configuration and recent tip series (exact reuse)."""
 
-    __slots__ = ("key", "local", "origin", "paths", "puffs", "rotation")
+    __slots__ = ("key", "local", "origin", "paths", "puffs", "reach", "rotation")
 
     def __init__(self, puffs: Puffs, key: tuple[object, ...], local: Puffs, rotation: FloatArray, origin: FloatArray) -> None:
         self.puffs = puffs
@@ -176,6 +176,7 @@ class _LeakMemo:
         self.local = local
         self.rotation = rotation
         self.origin = origin
+        self.reach = puffs.reach_m
         self.paths: OrderedDict[tuple[object, ...], tuple[FloatArray, FloatArray]] = OrderedDict()
 
 
@@ -194,13 +195,31 @@ def _memo_for(leak: Leak, sensor: SensorProfile, params: FieldParams) -> _LeakMe
 def _frame(leak: Leak) -> FloatArray:
     """Rotation ``R_world_leak`` (3, 3): columns axis, radial outflow, their cross product."""
     e1 = leak.axis_world
-    e2 = leak.radial_outflow_world
+    o = leak.outflow_world
+    n = o - float(o @ e1) * e1  # Leak.radial_outflow_world, without its norm call
+    nn = math.sqrt(float(n @ n))
+    e2 = n / nn if nn > 1e-6 else o
     if abs(float(e1 @ e2)) > 0.99:
         e2 = any_perpendicular(e1)
     e2 = e2 - float(e2 @ e1) * e1
     e2 = e2 / math.sqrt(float(e2 @ e2))
     e3 = np.array([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
-    return np.stack([e1, e2, e3], axis=1)
+    return np.column_stack([e1, e2, e3])
+
+
+_bodies: OrderedDict[int, tuple[tuple[Cylinder, ...], FloatArray, FloatArray, FloatArray]] = OrderedDict()
+
+
+def _stacked_body(body: tuple[Cylinder, ...]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`simulator.bodies.stack_cylinders` of a body, remembered for the leaks that share it (by identity)."""
+    hit = _bodies.get(id(body))
+    if hit is not None and hit[0] is body:
+        return hit[1], hit[2], hit[3]
+    arrays = stack_cylinders(body)
+    _bodies[id(body)] = (body, *arrays)
+    if len(_bodies) > 64:
+        _bodies.popitem(last=False)
+    return arrays
 
 
 def _crop_local(starts: FloatArray, ends: FloatArray) -> tuple[FloatArray, FloatArray, np.ndarray]:
@@ -226,7 +245,7 @@ def _puffs_uncached(
     """World-frame puffs, the local configuration's key and puffs, the rotation ``R_world_leak`` and the origin."""
     R = _frame(leak)
     o = leak.position_world_m
-    starts_w, ends_w, radii = stack_cylinders(leak.body)
+    starts_w, ends_w, radii = _stacked_body(leak.body)
     s_loc, e_loc, keep = _crop_local((starts_w - o) @ R, (ends_w - o) @ R) if len(radii) else (starts_w, ends_w, radii > 0)
     s_loc, e_loc, r_loc = s_loc[keep], e_loc[keep], radii[keep]
     up_local = UP_WORLD @ R
@@ -237,7 +256,7 @@ def _puffs_uncached(
         round(leak.slit_length_m, 6),
         np.round(leak.outflow_world @ R, 4).tobytes(),
         np.round(up_local, 4).tobytes(),
-        np.round(np.c_[s_loc, e_loc, r_loc], 5).tobytes(),
+        np.round(np.concatenate([s_loc.ravel(), e_loc.ravel(), r_loc]), 5).tobytes(),
         sensor.aspirated_flow_sccm,
         params,
     )
@@ -268,7 +287,7 @@ def _puffs_uncached(
 
 def reach_m(leak: Leak, sensor: SensorProfile, params: FieldParams = CALIBRATION) -> float:
     """Distance from ``leak.position_world_m`` beyond which its field is negligible (< 1e-3 of any puff peak)."""
-    return puffs_for(leak, sensor, params).reach_m
+    return _memo_for(leak, sensor, params).reach
 
 
 def _subdivide(
@@ -389,7 +408,8 @@ def _path_series(
             out[j] = hit
             continue
         puffs = memo.puffs
-        near = np.linalg.norm(p_eval - leak.position_world_m, axis=1) <= puffs.reach_m
+        d = p_eval - leak.position_world_m
+        near = np.einsum("ij,ij->i", d, d) <= memo.reach**2
         if not near.any():
             continue
         group = (
