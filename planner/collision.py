@@ -62,8 +62,9 @@ class ProbeBody:
 
         Near the tip, spheres of radius ``r·sqrt(2)`` two radii apart cover the dense
         spheres and the rim of the end face (a rim point lies exactly ``r·sqrt(2)``
-        from the first centre); beyond ``fine_length_m`` the exact chain's own spheres
-        are reused. So a pose that clears the broad chain clears the exact one.
+        from the first centre). Beyond ``fine_length_m`` every other exact sphere's
+        centre is kept, with the radius grown until the dropped spheres are covered
+        too. So a pose that clears the broad chain clears the exact one.
         """
         offsets = self.sample_offsets_m()
         radii = self.sample_radii_m()
@@ -72,7 +73,21 @@ class ProbeBody:
         r = self.radius_m
         last = fine[-1] if len(fine) else 0.0
         near = np.arange(r, last + 2 * r - 1e-12, 2 * r) if len(fine) else np.array([r])
-        return np.r_[near, offsets[coarse]], np.r_[np.full(len(near), r * np.sqrt(2.0)), radii[coarse]]
+        far_exact, far_radii = offsets[coarse], radii[coarse]
+        far = np.unique(np.r_[far_exact[::2], far_exact[-1:]])
+        far_radius = float(far_radii.max(initial=0.0))
+        for o, rho in zip(far_exact, far_radii, strict=True):
+            lo, hi = far[far <= o + 1e-12].max(), far[far >= o - 1e-12].min()
+            if hi - lo < 1e-12:
+                continue  # a kept centre: covered by its own sphere's radius
+            # A point of the dropped sphere at axial offset t from its centre is
+            # a^2 + 2ta + rho^2 (squared) from a kept centre a below it, likewise above;
+            # the nearer of the two is farthest where they are equal (t clipped to the sphere).
+            a1, a2 = o - lo, hi - o
+            t = min(max((a2 - a1) / 2, -rho), rho)
+            worst = min(a1**2 + 2 * t * a1 + rho**2, a2**2 - 2 * t * a2 + rho**2)
+            far_radius = max(far_radius, float(np.sqrt(worst)))
+        return np.r_[near, far], np.r_[np.full(len(near), r * np.sqrt(2.0)), np.full(len(far), far_radius)]
 
 
 def rod_samples(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
@@ -101,7 +116,7 @@ class ObstacleIndex:
 
     CHUNK_M = 0.02
     VOXEL_M = 0.008
-    PAD_M = 0.006
+    PAD_M = 0.008
     """Distances are exact up to this far from a solid; beyond it a query reports its cap."""
 
     def __init__(self, bodies: Mapping[str, Iterable[Cylinder]], planes: Iterable[MountingPlane] = ()) -> None:

@@ -288,9 +288,11 @@ def quats_in_one_hemisphere(q_wxyz: ArrayLike) -> FloatArray:
     q = np.array(q_wxyz, dtype=np.float64, copy=True)
     if q.ndim != 2 or q.shape[1] != 4:
         raise ValueError(f"Expected quaternions with shape (N, 4), got array of shape {q.shape}")
-    for i in range(1, len(q)):
-        if float(np.dot(q[i], q[i - 1])) < 0.0:
-            q[i] = -q[i]
+    if len(q) < 2:
+        return q
+    # Quaternion i is flipped iff an odd number of the original neighbour dots up to it are negative.
+    step = np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0.0, -1.0, 1.0)
+    q[1:] *= np.cumprod(step)[:, None]
     return q
 
 
