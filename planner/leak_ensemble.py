@@ -99,17 +99,22 @@ def site_key(site: Site, relative_m: FloatArray, *extra: FloatArray | str) -> st
     strings used as they are. Two sites with the same key simulate identically.
     """
     h = hashlib.sha1()
-    h.update(np.round((relative_m - site.centre_world_m) * 1e4).astype(np.int64).tobytes())
+    centre = site.centre_world_m
+    h.update(np.round((relative_m - centre) * 1e4).astype(np.int64).tobytes())
     for x in extra:
         h.update(x.encode() if isinstance(x, str) else np.round(np.asarray(x) * 1e3).astype(np.int64).tobytes())
-    for leak in site.leaks:
-        h.update(
-            np.round(np.r_[leak.position_world_m - site.centre_world_m, leak.outflow_world, leak.axis_world] * 1e4)
-            .astype(np.int64)
-            .tobytes()
-        )
-        for c in leak.body:
-            ends = np.r_[np.asarray(c.start_m) - site.centre_world_m, np.asarray(c.end_m) - site.centre_world_m, c.radius_m]
-            h.update(np.round(ends * 1e4).astype(np.int64).tobytes())
-        h.update(f"{leak.geometry}|{leak.rate_mln_min:.6g}|{leak.radius_m}".encode())
+    if not site.leaks:
+        return h.hexdigest()
+    # All leaks in one array, each distinct body tuple once (a site's leaks share their body):
+    # per-leak, per-cylinder small arrays made this the slowest part of a verification.
+    geom = np.array([np.concatenate([lk.position_world_m - centre, lk.outflow_world, lk.axis_world]) for lk in site.leaks])
+    h.update(np.round(geom * 1e4).astype(np.int64).tobytes())
+    body_no: dict[int, int] = {}
+    for lk in site.leaks:
+        if id(lk.body) not in body_no:
+            body_no[id(lk.body)] = len(body_no)
+            ends = np.array([[*c.start_m, *c.end_m, c.radius_m] for c in lk.body], dtype=np.float64).reshape(-1, 7)
+            ends[:, :6] -= np.tile(centre, 2)
+            h.update(b"body" + np.round(ends * 1e4).astype(np.int64).tobytes())
+        h.update(f"{body_no[id(lk.body)]}|{lk.geometry}|{lk.rate_mln_min:.6g}|{lk.radius_m}".encode())
     return h.hexdigest()
