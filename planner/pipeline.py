@@ -56,8 +56,10 @@ class PlanOptions:
     n_directions: int = 8
     repetitions: int = 5
     seed: int = 0
-    order_time_budget_s: float = 2.0
-    """Bound on the order's local search (it usually converges sooner)."""
+    order_time_budget_s: float = 30.0
+    """A safety net for the order's local search. It converges well before on plants up to
+    20,000 fittings (3.5 s at 5,000, in the worker alongside generation), so the order, and
+    the plan, do not depend on how busy the machine is; a search cut short by this bound would."""
     repair: bool = True
     """Verify the plan and repair what misses ``required_margin`` (slower segments, dwells; :mod:`planner.repair`)."""
     repair_rounds: int = 4

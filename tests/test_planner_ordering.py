@@ -182,3 +182,18 @@ def test_small_layouts_and_manual_orders_stay_in_process() -> None:
     nodes, start = _worker_job(20)
     assert order_worker.start_order("nearest", nodes, start, [], 1.0)()[1] is False
     assert order_worker.start_order("manual", nodes, start, [], 1.0)()[1] is False
+
+
+def test_the_local_search_converges_before_its_time_budget_so_the_order_is_reproducible() -> None:
+    """The default budget is a safety net, not the stopping rule: on the 5,000-fitting plant
+    (about 3.5 s of search, more than the old 2 s budget) the same nodes give the same order."""
+    from planner.catalog_file import builtin_catalog
+    from planner.examples import electrolyzer
+    from planner.layout_io import layout_from_data
+    from planner.pipeline import PlanOptions, ordering_nodes, prepare
+
+    layout, world = prepare(layout_from_data(electrolyzer(5000, seed=1)), builtin_catalog())
+    nodes, links = ordering_nodes(world)
+    default = order_nearest(nodes, layout.start_world_m, links, time_budget_s=PlanOptions().order_time_budget_s)
+    unbounded = order_nearest(nodes, layout.start_world_m, links, time_budget_s=1e6)
+    assert _same_visits(default, unbounded)
