@@ -14,7 +14,17 @@ from planner.pipeline import PlanOptions, plan_layout, prepare
 from planner.plan import plan_to_dict
 from sniffpath.conventions import matrix_from_quat_wxyz
 from web.catalog import MemoCatalog
-from web.scene import CHUNK_POSES, COARSE_EVERY, PreparedPlan, prepare_plan, unit_tube, window_detail, window_of
+from web.scene import (
+    CHUNK_POSES,
+    COARSE_EVERY,
+    NEAR_AXES,
+    PreparedPlan,
+    near_poses,
+    prepare_plan,
+    unit_tube,
+    window_detail,
+    window_of,
+)
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +40,7 @@ def test_far_from_the_probe_the_path_is_decimated_but_follows_the_poses(prepared
     pos = p.plan.positions_world_m
     n = p.n_poses
     coarse = sum(len(c.segments) for c in p.chunks)
-    assert coarse < n / (COARSE_EVERY / 3)  # far fewer lines than poses
+    assert coarse <= n / COARSE_EVERY + len(p.chunks)  # far fewer lines than poses
     # Chunks tile the path; every line joins two poses of its chunk, in order, and takes the colour of the pose it reaches.
     assert [c.start for c in p.chunks] == list(range(0, n - 1, CHUNK_POSES)) and p.chunks[-1].stop == n - 1
     for chunk in p.chunks:
@@ -53,7 +63,8 @@ def test_the_window_draws_every_segment_pose_and_sealing_circle_near_the_probe(p
     pos = p.plan.positions_world_m[detail.start : detail.stop + 1]
     moving = int(np.any(pos[1:] != pos[:-1], axis=1).sum())
     assert len(detail.segments) == moving  # every pose-to-pose segment (dwells have none)
-    assert np.allclose(detail.pose_positions, pos, atol=1e-6)
+    near = near_poses(p, index)
+    assert near.start < index < near.stop - 1 and len(near) == 2 * NEAR_AXES + 1
     visited = {c for c in p.plan.component_of_pose[detail.start : detail.stop + 1] if c}
     n_circles = sum(len(p.world.features.get(c, [])) for c in visited)
     assert n_circles > 0 and len(detail.circles) == n_circles * 24

@@ -29,7 +29,16 @@ from planner.errors import InputError
 from planner.model import FittingSpec, PipeSpec
 from web.leaks import LeakPlace, virtual_leak
 from web.live import LiveReading
-from web.scene import CIRCLE_COLOUR, KIND_COLOURS, PreparedPlan, WindowDetail, window_detail, window_of
+from web.scene import (
+    CIRCLE_COLOUR,
+    KIND_COLOURS,
+    NEAR_AXES,
+    PreparedPlan,
+    WindowDetail,
+    near_poses,
+    window_detail,
+    window_of,
+)
 
 if TYPE_CHECKING:
     from web.viewer import ViewerHub
@@ -69,6 +78,7 @@ class GuidanceSession:
         self.nodes: dict[str, Any] = {}
         self._last_panel = 0.0
         self.window: WindowDetail | None = None
+        self.near: range | None = None
         self._build_gui()
 
     # --- GUI -------------------------------------------------------------------------
@@ -182,6 +192,7 @@ class GuidanceSession:
             node.remove()
         self.nodes = {}
         self.window = None
+        self.near = None
         with self.client.atomic():
             if len(p.pipes.positions):
                 self.nodes["pipes"] = scene.add_batched_meshes_simple(
@@ -193,6 +204,8 @@ class GuidanceSession:
                     batched_scales=p.pipes.scales,
                     batched_colors=PIPE_COLOUR,
                     lod="off",
+                    cast_shadow=False,
+                    receive_shadow=False,
                 )
             if len(p.bent_pipe_faces):
                 self.nodes["bent_pipes"] = scene.add_mesh_simple(
@@ -206,6 +219,9 @@ class GuidanceSession:
                     batch.wxyzs,
                     batch.positions,
                     batched_colors=(200, 165, 90),
+                    lod="off",
+                    cast_shadow=False,
+                    receive_shadow=False,
                 )
             if len(p.circle_centres):
                 self.nodes["circle_points"] = scene.add_point_cloud(
@@ -238,6 +254,7 @@ class GuidanceSession:
             self.nodes["probe"] = probe
             self.nodes["probe_body"] = scene.add_icosphere("/probe/tip", radius=0.0035, color=(20, 200, 60))
             self._update_window()
+            self._update_near_poses()
             self.client.camera.look_at = tuple(p.centre_m)
             self.client.camera.position = tuple(p.centre_m + np.array([0.35, -0.55, 0.35]) * p.extent_m)
             self.client.camera.up_direction = (0.0, 0.0, 1.0)
@@ -259,7 +276,7 @@ class GuidanceSession:
                     self.nodes[f"chunk{k}"].visible = True
             for k in chunks:
                 self.nodes[f"chunk{k}"].visible = False
-            for key in ("detail_path", "detail_circles", "detail_poses"):
+            for key in ("detail_path", "detail_circles"):
                 node = self.nodes.pop(key, None)
                 if node is not None:
                     node.remove()
@@ -276,16 +293,33 @@ class GuidanceSession:
                 self.nodes["detail_circles"] = scene.add_line_segments(
                     "/sealing_circles/near", detail.circles, CIRCLE_COLOUR, thickness=2.5, thickness_units="screen"
                 )
-            axes = scene.add_batched_axes(
-                "/poses/near",
-                detail.pose_wxyzs,
-                detail.pose_positions,
-                axes_length=min(0.006, p.extent_m / 150),
-                axes_radius=min(0.0004, p.extent_m / 2000),
-            )
-            axes.on_click(self._near_pose_clicked)
-            self.nodes["detail_poses"] = axes
         self.window = detail
+
+    def _update_near_poses(self) -> None:
+        """Draw the poses around the current one as axis frames (moved on when the probe nears their end)."""
+        p = self.prepared
+        if p is None:
+            return
+        near, h = self.near, NEAR_AXES // 2
+        if near is not None:
+            low_ok = near.start == 0 or self.index >= near.start + h
+            high_ok = near.stop == p.n_poses or self.index < near.stop - h
+            if low_ok and high_ok and self.index in near:
+                return
+        near = near_poses(p, self.index)
+        self.near = near
+        old = self.nodes.pop("near_poses", None)
+        if old is not None:
+            old.remove()
+        axes = self.client.scene.add_batched_axes(
+            "/poses/near",
+            p.plan.wxyz[near.start : near.stop],
+            p.plan.positions_world_m[near.start : near.stop],
+            axes_length=min(0.006, p.extent_m / 150),
+            axes_radius=min(0.0004, p.extent_m / 2000),
+        )
+        axes.on_click(self._near_pose_clicked)
+        self.nodes["near_poses"] = axes
 
     def _colour_path(self) -> None:
         p = self.prepared
@@ -318,6 +352,7 @@ class GuidanceSession:
             self.index = int(np.clip(index, 0, self.prepared.n_poses - 1))
             self._sync_cursors_from_index()
             self._move_probe_to_index()
+            self.panel.content = self._panel_text(self.prepared)  # now, not at the next tick
             if int(self.pose_slider.value) != self.index:
                 self.pose_slider.value = self.index  # type: ignore[misc]  # viser's setter (mypy cannot see asymmetric properties)
 
@@ -339,10 +374,10 @@ class GuidanceSession:
             self.go_to(int(event.instance_index) * self.prepared.axes_stride)
 
     def _near_pose_clicked(self, event: Any) -> None:
-        if event.instance_index is not None and self.window is not None:
+        if event.instance_index is not None and self.near is not None:
             self.playing = False
             self.play_button.label = "Play"
-            self.go_to(self.window.start + int(event.instance_index))
+            self.go_to(self.near.start + int(event.instance_index))
 
     def toggle_play(self) -> None:
         with self.lock:
@@ -366,6 +401,7 @@ class GuidanceSession:
             probe.position = tuple(self.position)
             probe.wxyz = tuple(p.plan.wxyz[self.index])
         self._update_window()
+        self._update_near_poses()
 
     def _advance(self, dt_sim: float) -> None:
         """Move the cursor by ``dt_sim`` simulated seconds; sets the probe pose, speed and index."""
@@ -400,6 +436,7 @@ class GuidanceSession:
             probe.position = tuple(self.position)
             probe.wxyz = tuple(plan.wxyz[j if f > 0.5 else i])
         self._update_window()
+        self._update_near_poses()
         if done:
             self.playing = False
             self.play_button.label = "Play"
@@ -539,6 +576,7 @@ class GuidanceSession:
                 if probe is not None:
                     probe.position = tuple(self.position)
                 self._update_window()
+                self._update_near_poses()
             elif self.playing:
                 self._advance(dt_sim)
             else:

@@ -5,7 +5,7 @@ send: every straight pipe is one instance of a unit tube (pipes with corners get
 a mesh of their own), each fitting type one batched (instanced) mesh, the
 sealing circles a point cloud of their centres plus full circles near the
 current pose, and the trajectory in chunks of :data:`CHUNK_POSES` poses drawn
-with one line per :data:`COARSE_EVERY` poses (and at every colour change). Near
+with one line per :data:`COARSE_EVERY` poses, coloured as the pose it reaches. Near
 the current pose — the chunk holding it and its neighbours, the *window* — the
 chunks are hidden and a detail node draws every pose-to-pose segment, every pose
 as an axis frame and every sealing circle; :func:`window_of` and
@@ -15,6 +15,7 @@ quaternions wxyz; arrays sent to the browser are float32.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,10 +38,12 @@ CIRCLE_SEGMENTS = 24
 """Segments of one sealing circle drawn in the window."""
 CHUNK_POSES = 2048
 """Poses per trajectory chunk (one line-segments node each)."""
-COARSE_EVERY = 8
-"""Outside the window the trajectory keeps one vertex per this many poses (and every colour change)."""
-MAX_OVERVIEW_AXES = 4000
-"""Outside the window every k-th pose is drawn as an axis frame, at most this many."""
+COARSE_EVERY = 24
+"""Outside the window the trajectory keeps one vertex per this many poses: a software-rendering browser stalls on tens of thousands of lines."""
+MAX_OVERVIEW_AXES = 400
+"""Every k-th pose is drawn as an axis frame (to click on), at most this many: axis frames are what a software-rendering browser finds dearest."""
+NEAR_AXES = 150
+"""Poses either side of the current one drawn as axis frames."""
 
 KIND_COLOURS: dict[str, tuple[int, int, int]] = {
     "straight": (30, 120, 230),
@@ -100,10 +103,6 @@ class WindowDetail:
     speed_colours: np.ndarray
     circles: np.ndarray
     """(C, 2, 3) float32 the sealing circles of the components the window visits."""
-    pose_wxyzs: np.ndarray
-    """(stop - start + 1, 4) float32."""
-    pose_positions: np.ndarray
-    """(stop - start + 1, 3) float32."""
 
 
 @dataclass
@@ -160,7 +159,7 @@ class PreparedPlan:
             + len(self.bent_pipe_vertices)
             + sum(len(f.vertices) for f in self.fittings),
             "mesh_instances": len(self.pipes.positions) + sum(len(f.positions) for f in self.fittings),
-            "pose_axes": len(range(0, self.n_poses, self.axes_stride)) + len(detail.pose_positions),
+            "pose_axes": len(range(0, self.n_poses, self.axes_stride)) + len(near_poses(self, 0)),
             "scene_nodes": len(self.chunks) + len(self.fittings) + 8,
         }
 
@@ -261,7 +260,7 @@ def _chunks(pos: FloatArray, kind_rgb: np.ndarray, speed_rgb: np.ndarray) -> lis
     """The trajectory in chunks of :data:`CHUNK_POSES` poses, one vertex kept per :data:`COARSE_EVERY` poses.
 
     A line from kept pose a to kept pose b takes the colour of b (the pose it
-    arrives at), so the last pose of every run of one colour is kept too.
+    arrives at): far from the probe the colours are a sample of the segments'.
     """
     n = len(pos)
     if n < 2:
@@ -270,8 +269,6 @@ def _chunks(pos: FloatArray, kind_rgb: np.ndarray, speed_rgb: np.ndarray) -> lis
     keep[::COARSE_EVERY] = True
     keep[::CHUNK_POSES] = True
     keep[-1] = True
-    change = np.any(kind_rgb[1:] != kind_rgb[:-1], axis=1) | np.any(speed_rgb[1:] != speed_rgb[:-1], axis=1)
-    keep[:-1] |= change
     kept = np.flatnonzero(keep)
     out = []
     for start in range(0, n - 1, CHUNK_POSES):
@@ -328,9 +325,12 @@ def window_detail(p: PreparedPlan, index: int) -> WindowDetail:
         kind_colours=np.repeat(p.pose_kind_rgb[b][:, None, :], 2, axis=1),
         speed_colours=np.repeat(p.pose_speed_rgb[b][:, None, :], 2, axis=1),
         circles=circles,
-        pose_wxyzs=p.plan.wxyz[start : stop + 1].astype(np.float32),
-        pose_positions=pos.astype(np.float32),
     )
+
+
+def near_poses(p: PreparedPlan, index: int) -> range:
+    """The poses drawn as axis frames around pose ``index``: :data:`NEAR_AXES` either side."""
+    return range(max(index - NEAR_AXES, 0), min(index + NEAR_AXES + 1, p.n_poses))
 
 
 def prepare_plan(plan_id: int, name: str, document: dict[str, Any], catalog: MemoCatalog) -> PreparedPlan:
@@ -412,14 +412,16 @@ class PlanCache:
         self.database = database
         self.keep = keep
         self._plans: dict[int, PreparedPlan] = {}
+        self._lock = threading.Lock()  # browsers opening the same plan at once prepare it once
 
     def get(self, plan_id: int) -> PreparedPlan:
-        if plan_id in self._plans:
-            prepared = self._plans.pop(plan_id)
-        else:
-            stored = documents.get_plan(self.database, plan_id)
-            prepared = prepare_plan(plan_id, stored.name, stored.document, catalog_of(self.database))
-        self._plans[plan_id] = prepared
-        while len(self._plans) > self.keep:
-            self._plans.pop(next(iter(self._plans)))
-        return prepared
+        with self._lock:
+            if plan_id in self._plans:
+                prepared = self._plans.pop(plan_id)
+            else:
+                stored = documents.get_plan(self.database, plan_id)
+                prepared = prepare_plan(plan_id, stored.name, stored.document, catalog_of(self.database))
+            self._plans[plan_id] = prepared
+            while len(self._plans) > self.keep:
+                self._plans.pop(next(iter(self._plans)))
+            return prepared

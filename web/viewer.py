@@ -62,6 +62,7 @@ class ViewerHub:
         self.server = viser.ViserServer(host=host, port=0, label="SniffPath guidance", verbose=False)
         self.server.gui.configure_theme(show_share_button=False, show_logo=False)
         self.server.scene.set_up_direction("+z")
+        self.server.scene.configure_default_lights(True, cast_shadow=False)  # shadows cost a software renderer most of its frame
         self.server.on_client_connect(self._connected)
         self.server.on_client_disconnect(self._disconnected)
         self._stop = threading.Event()
