@@ -103,6 +103,14 @@ def shot(page: Any, name: str, full_page: bool = True) -> Path:
     return path
 
 
+def hide_webgl_toast(page: Any) -> None:
+    """Hide chromium's "Software WebGL rendering detected" notice (software WebGL is what this machine has), for a clean screenshot."""
+    page.evaluate(
+        """() => { for (const el of document.querySelectorAll('[role=alert]'))
+               if (el.textContent.includes('Software WebGL rendering detected')) el.style.display = 'none'; }"""
+    )
+
+
 def gui_input(page: Any, label: str) -> Any:
     """The text box of the viser GUI row labelled ``label``."""
     return page.locator(
@@ -190,6 +198,8 @@ def test_viewer_steps_and_the_reading_rises_past_a_virtual_leak(server: str, pag
     reading = page.get_by_text("Reading:").inner_text()
     assert float(reading.split("Reading:")[1].split("ppm")[0]) >= 50.0
     page.wait_for_timeout(500)
+    hide_webgl_toast(page)
+    assert page.get_by_text("Software WebGL rendering detected").is_visible() is False
     shot(page, "viewer", full_page=False)
 
     page.get_by_role("button", name="Remove leak").click()
@@ -327,4 +337,5 @@ def test_a_large_generated_plant_loads_and_steps(served: tuple[str, Any], page: 
     page.get_by_role("button", name="Previous").click()
     page.get_by_text(f"Pose {far} of {n}").wait_for()
     assert _probe_at(session, poses[far - 1]["position"])
+    hide_webgl_toast(page)
     shot(page, "viewer-large", full_page=False)
