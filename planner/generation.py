@@ -530,18 +530,16 @@ REMOVED_SHARE_WARNING = 0.25
 """Warn about removed poses only when a component loses more than this share of them."""
 
 
-def filter_reachable(
-    components: list[ComponentSpec], raw: dict[str, list[PathSegment]], obstacles: ObstacleIndex, options: GenerationOptions
-) -> dict[str, ComponentPaths]:
-    """Drop unreachable poses of every component at once (one batched collision query), keep the reachable runs."""
-    flat = [(c, seg) for c in components for seg in raw[c.id]]
-    if flat:
-        tips = np.concatenate([seg.positions_m for _, seg in flat])
-        handles = -np.concatenate([seg.pointing for _, seg in flat])
-        clear = ~obstacles.rod_collides(tips, handles, options.probe)
-    else:
-        clear = np.zeros(0, dtype=bool)
-    out = {c.id: ComponentPaths(c.id, []) for c in components}
+def _reachable_mask(
+    flat: list[tuple[ComponentSpec, PathSegment]], obstacles: ObstacleIndex, options: GenerationOptions
+) -> list[np.ndarray]:
+    """Per segment, which poses are reachable: rod clear, handle inside the access cone. One batched query."""
+    if not flat:
+        return []
+    tips = np.concatenate([seg.positions_m for _, seg in flat])
+    handles = -np.concatenate([seg.pointing for _, seg in flat])
+    clear = ~obstacles.rod_collides(tips, handles, options.probe)
+    masks = []
     k = 0
     for c, seg in flat:
         n = len(seg.positions_m)
@@ -549,9 +547,61 @@ def filter_reachable(
         k += n
         if c.attributes.access_direction is not None:
             ok &= -seg.pointing @ np.asarray(c.attributes.access_direction) >= np.cos(np.radians(options.access_cone_deg))
+        masks.append(ok)
+    return masks
+
+
+def _loops_for_blocked_passes(
+    components: list[ComponentSpec],
+    raw: dict[str, list[PathSegment]],
+    out: dict[str, ComponentPaths],
+    world: WorldLayout,
+    options: GenerationOptions,
+) -> list[tuple[ComponentSpec, PathSegment]]:
+    """Loops round the sealing circles a fitting's straight pass cannot reach (the rules' admissible alternative).
+
+    A tee's run nuts next to a branch that rises from the body block the vertical
+    probe over them, while a loop round each circle still finds room beside and
+    below. Only for fittings in ``auto`` mode: a mode the user chose is kept.
+    """
+    extra: list[tuple[ComponentSpec, PathSegment]] = []
+    for c in components:
+        if not isinstance(c, FittingSpec) or c.attributes.mode != "auto":
+            continue
+        covered = {f for s in out[c.id].segments for f in s.feature_of_pose if f}
+        for seg in raw[c.id]:
+            if seg.kind != "straight" or not _admissible(seg.topology or "", "loop"):
+                continue
+            missing = sorted({f for f in seg.feature_of_pose if f} - covered)
+            for f in world.features[c.id]:
+                if f.feature_id in missing:
+                    loop = loop_round_feature(c, f, world.bodies[c.id], seg.topology or "", options)
+                    extra.append((c, loop))
+    return extra
+
+
+def filter_reachable(
+    components: list[ComponentSpec],
+    raw: dict[str, list[PathSegment]],
+    obstacles: ObstacleIndex,
+    options: GenerationOptions,
+    world: WorldLayout | None = None,
+) -> dict[str, ComponentPaths]:
+    """Drop unreachable poses of every component at once (one batched collision query), keep the reachable runs.
+
+    With ``world``, sealing circles that a fitting's straight pass cannot reach get a
+    loop of their own where that is reachable (:func:`_loops_for_blocked_passes`).
+    """
+    flat = [(c, seg) for c in components for seg in raw[c.id]]
+    out = {c.id: ComponentPaths(c.id, []) for c in components}
+    for (c, seg), ok in zip(flat, _reachable_mask(flat, obstacles, options), strict=True):
         paths = out[c.id]
         paths.removed_poses += int((~ok).sum())
         paths.segments += split_reachable(seg, ok)
+    if world is not None:
+        extra = _loops_for_blocked_passes(components, raw, out, world, options)
+        for (c, seg), ok in zip(extra, _reachable_mask(extra, obstacles, options), strict=True):
+            out[c.id].segments += split_reachable(seg, ok)
     for c in components:
         paths = out[c.id]
         total = sum(len(seg.positions_m) for seg in raw[c.id])

@@ -263,7 +263,7 @@ def plan_world(
     for c in layout.components:
         raw[c.id], w = raw_segments(c, world, obstacles, options.generation, sides)
         gen_warnings += w
-    reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation)
+    reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation, world)
     progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")
     visits, in_worker = collect_order()
     where = "in a worker, alongside generation" if in_worker else "in-process"

@@ -215,7 +215,37 @@ def test_tee_with_branch_up_gets_a_straight_pass_on_its_run_and_loops_on_its_bra
     tee = next(c for c in dict.fromkeys(plan.component_of_pose) if c and c.endswith("_tee"))
     segs = inspection_segments(plan, tee)
     assert {(s.topology, s.kind) for s in segs} >= {("horizontal_fitting", "straight"), ("vertical_fitting", "loop")}
-    assert {s.feature_id for s in segs if s.kind == "loop"} <= {"nut_c_tube", "nut_c_body"}
+    branch_loops = {s.feature_id for s in segs if s.kind == "loop" and s.topology == "vertical_fitting"}
+    assert branch_loops == {"nut_c_tube", "nut_c_body"}
+    # Run nuts next to the rising branch may be out of the vertical probe's reach from
+    # above; those, and only those, get a loop of their own.
+    on_pass = {f for s in segs if s.kind == "straight" for f in plan.feature_of_pose[s.pose_start : s.pose_stop] if f}
+    run_loops = {s.feature_id for s in segs if s.kind == "loop" and s.topology == "horizontal_fitting"}
+    assert run_loops.isdisjoint(on_pass)
+    assert on_pass | run_loops | branch_loops == {f"nut_{n}_{p}" for n in "abc" for p in ("tube", "body")}
+    assert not [w for w in plan.warnings if tee in w and "not inspected" in w]
+
+
+def test_a_tee_run_nut_the_straight_pass_cannot_reach_gets_a_loop_unless_the_mode_is_chosen() -> None:
+    """Generated plants put a branch beside the run's body nuts: the vertical probe cannot get over them."""
+    data = electrolyzer(60, seed=1)
+    plan = plan_of(data)
+    assert not [w for w in plan.warnings if "not inspected" in w]
+    run_loops = [s for s in plan.segments if s.kind == "loop" and s.topology == "horizontal_fitting"]
+    assert run_loops, "expected loops round run nuts of tees in this plant"
+    tee = run_loops[0].component_id
+    assert tee is not None
+    # With the straight mode chosen by the user the pass is kept as it is, and the gap is reported.
+    for c in data["components"]:
+        if c["id"] == tee:
+            c.setdefault("attributes", {}).update(mode="straight", force=True)  # force: the branch line too
+    chosen = plan_of(data)
+    assert not [
+        s
+        for s in chosen.segments
+        if s.component_id == run_loops[0].component_id and s.kind == "loop" and s.topology == "horizontal_fitting"
+    ]
+    assert any(run_loops[0].component_id in w and "not inspected" in w for w in chosen.warnings)
 
 
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
