@@ -574,10 +574,23 @@ def _loops_for_blocked_passes(
                 continue
             missing = sorted({f for f in seg.feature_of_pose if f} - covered)
             for f in world.features[c.id]:
-                if f.feature_id in missing:
+                if f.feature_id not in missing:
+                    continue
+                # Like the fitting paths: the same type at the same rotation loops alike.
+                key = (c.fitting_type, np.round(c.T_world_component[:3, :3], 9).tobytes(), f.feature_id, seg.topology, options)
+                rel = _FALLBACK_LOOPS.get(key)
+                if rel is None:
                     loop = loop_round_feature(c, f, world.bodies[c.id], seg.topology or "", options)
-                    extra.append((c, loop))
+                    rel = replace(loop, positions_m=loop.positions_m - c.position_world_m)
+                    if len(_FALLBACK_LOOPS) > 4096:
+                        _FALLBACK_LOOPS.clear()
+                    _FALLBACK_LOOPS[key] = rel
+                extra.append((c, replace(rel, component_id=c.id, positions_m=rel.positions_m + c.position_world_m)))
     return extra
+
+
+_FALLBACK_LOOPS: dict[object, PathSegment] = {}
+"""Loops of :func:`_loops_for_blocked_passes` relative to the fitting's origin."""
 
 
 def filter_reachable(
