@@ -16,8 +16,8 @@ Run: ``.venv/bin/python bench/bench_viewer.py [--fittings 5000] [--steps 30] [--
    opening ``/viewer/?plan=ID`` to the panel showing pose 1 (the server
    prepares the plan on this first visit) and again for a second visit (the
    prepared plan is shared), the bytes the viewer's websocket received, frames
-   per second over 3 s while idle, the median and worst latency of ``Next``
-   (click to the panel showing the next pose) over ``--steps`` steps, and of
+   per second over 3 s while idle, the median and worst latency of a step
+   (the arrow key, to the panel showing the next pose) over ``--steps`` steps, and of
    ``--jumps`` jumps across the plant with the pose box (each moves the
    full-resolution window).
 
@@ -228,10 +228,12 @@ def browser_figures(document: Path, n_poses: int, steps: int, jumps: int) -> dic
                     " else r(Math.round(10 * n * 1000 / (performance.now() - t0)) / 10); }; requestAnimationFrame(f); })"
                 )
                 step_s = []
-                for k in range(1, steps + 1):
+                page.get_by_role("button", name="Next").click()  # the first by the button, then the arrow key
+                page.get_by_text(f"Pose 2 of {n_poses}").wait_for()
+                for k in range(2, steps + 2):
                     t0 = time.perf_counter()
-                    page.get_by_role("button", name="Next").click()
-                    page.get_by_text(f"Pose {k + 1} of {n_poses}", exact=False).wait_for()
+                    page.keyboard.press("ArrowRight")
+                    page.get_by_text(f"Pose {k + 1} of {n_poses}").wait_for()
                     step_s.append(time.perf_counter() - t0)
                 jump_s = []
                 box = _pose_box(page)

@@ -47,6 +47,8 @@ TICK_HZ = 25.0
 CHART_SAMPLES = 750
 """Bounded chart buffer: 30 s at 25 Hz."""
 PIPE_COLOUR = (185, 190, 200)
+QUIET_CHART_S = 1.0
+"""With the probe at rest and no leak the chart is redrawn this often (s), not at every tick."""
 SPEED_TOLERANCE = 1.05
 TIME_FACTORS = ("1", "2", "5", "10", "20")
 PLAYBACK_SPEEDS = ("planned", "chosen")
@@ -77,6 +79,7 @@ class GuidanceSession:
         self.buffer: deque[tuple[float, float, float]] = deque(maxlen=CHART_SAMPLES)
         self.nodes: dict[str, Any] = {}
         self._last_panel = 0.0
+        self._last_chart = 0.0
         self.window: WindowDetail | None = None
         self.near: range | None = None
         self._build_gui()
@@ -586,17 +589,26 @@ class GuidanceSession:
             self.buffer.append((self.t_sim, sample.c_tip_ppm, sample.reading_ppm))
             if sample.detected and self.detected_at is None:
                 self.detected_at = self.t_sim
-            data = np.array(self.buffer)
-            threshold = np.full(len(data), p.sensor.threshold_ppm)
+            now = time.monotonic()
+            # Nothing moves and no leak: the chart is a flat line; redraw it once a second, not at every tick
+            # (a slow browser that falls behind the messages falls behind the operator too).
+            quiet = not self.playing and self.dragging_position is None and live.field is None and sample.reading_ppm < 1e-9
             with self.client.atomic():
-                self.chart.data = (data[:, 0], data[:, 1], data[:, 2], threshold)
+                if not quiet or now - self._last_chart >= QUIET_CHART_S:
+                    self._last_chart = now
+                    data = np.array(self.buffer)
+                    threshold = np.full(len(data), p.sensor.threshold_ppm)
+                    self.chart.data = (data[:, 0], data[:, 1], data[:, 2], threshold)
                 if self.playing and int(self.pose_slider.value) != self.index:
                     self.pose_slider.value = self.index  # type: ignore[misc]  # viser's setter (mypy cannot see asymmetric properties)
-                now = time.monotonic()
                 if now - self._last_panel > 0.2:
                     self._last_panel = now
-                    self.panel.content = self._panel_text(p)
-                    self.reading.content = self._reading_text(p, sample.c_tip_ppm, sample.reading_ppm)
+                    panel = self._panel_text(p)
+                    if panel != self.panel.content:
+                        self.panel.content = panel
+                    reading = self._reading_text(p, sample.c_tip_ppm, sample.reading_ppm)
+                    if reading != self.reading.content:
+                        self.reading.content = reading
 
     def _panel_text(self, p: PreparedPlan) -> str:
         plan = p.plan
