@@ -159,27 +159,23 @@ def straight_moves_clear(
     return ~blocked
 
 
-def _legs_clear(
-    legs: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]],
-    obstacles: ObstacleIndex,
-    probe: ProbeBody,
-    step_m: float,
-    per: int,
-) -> np.ndarray:
-    """Check many moves made of ``per`` legs each (legs listed move by move) in one batch.
+def _routes_clear(pos: FloatArray, ptg: FloatArray, obstacles: ObstacleIndex, probe: ProbeBody, step_m: float) -> np.ndarray:
+    """Whether each of P routes (waypoints ``pos`` and pointing ``ptg``, both ``(P, K, 3)``) is clear, in one batch.
 
-    A move's first pose and last pose are known clear (planned poses), and each leg
+    A route's first and last poses are known clear (planned poses), and each leg
     starts where the last one ended: so every leg leaves out its start, and the last
     leg its end too.
     """
-    a, b, da, db = (np.array([leg[k] for leg in legs]).reshape(-1, 3) for k in range(4))
-    last_leg = (np.arange(len(a)) % per) == per - 1
+    p, k = pos.shape[:2]
+    a, b = pos[:, :-1].reshape(-1, 3), pos[:, 1:].reshape(-1, 3)
+    da, db = ptg[:, :-1].reshape(-1, 3), ptg[:, 1:].reshape(-1, 3)
+    last_leg = np.tile(np.arange(k - 1) == k - 2, p)
     ok = straight_moves_clear(a, da, b, db, obstacles, probe, step_m, skip_start=True, skip_end=last_leg)
-    return np.asarray(ok.reshape(-1, per).all(axis=1))
+    return np.asarray(ok.reshape(p, k - 1).all(axis=1))
 
 
-Route = tuple[FloatArray, FloatArray]
-"""Waypoints ``(K, 3)`` of one move and the probe's pointing ``(K, 3)`` at each."""
+Routes = tuple[FloatArray, FloatArray]
+"""Waypoints ``(P, K, 3)`` of P moves and the probe's pointing ``(P, K, 3)`` at each."""
 
 
 def plan_transits(
@@ -203,74 +199,63 @@ def plan_transits(
     loop are; detour over the top or to either side through a via point beside the
     move's middle. A move with no clear way is kept straight and marked not clear.
     """
+    a, da, b, db = (np.asarray(x, dtype=np.float64).reshape(-1, 3) for x in (a, da, b, db))
     out: list[Transit | None] = [None] * len(a)
-    pending = list(range(len(a)))
+    pending = np.arange(len(a))
 
-    def attempt(route: Callable[[int], Route]) -> None:
+    def attempt(route: Callable[[FloatArray, FloatArray, FloatArray, FloatArray], Routes]) -> None:
         nonlocal pending
-        if not pending:
+        if len(pending) == 0:
             return
-        routes = [route(i) for i in pending]
-        legs = [(pos[k], pos[k + 1], ptg[k], ptg[k + 1]) for pos, ptg in routes for k in range(len(pos) - 1)]
-        ok = _legs_clear(legs, obstacles, probe, options.step_m, len(routes[0][0]) - 1)
-        for i, good, (pos, ptg) in zip(pending, ok, routes, strict=True):
-            if good:
-                out[i] = Transit(pos, ptg, True)
-        pending = [i for i, good in zip(pending, ok, strict=True) if not good]
+        pos, ptg = route(a[pending], da[pending], b[pending], db[pending])
+        ok = _routes_clear(pos, ptg, obstacles, probe, options.step_m)
+        for j in np.flatnonzero(ok).tolist():
+            out[int(pending[j])] = Transit(pos[j], ptg[j], True)
+        pending = pending[~ok]
 
-    attempt(lambda i: (np.stack([a[i], b[i]]), np.stack([da[i], db[i]])))
+    attempt(lambda a, da, b, db: (np.stack([a, b], axis=1), np.stack([da, db], axis=1)))
     for h in options.clearances_m:
-        attempt(functools.partial(_back_off_route, a, da, b, db, h))
+        attempt(functools.partial(_back_off_routes, back_m=h))
     for back in options.lift_backs_m:
         for h in options.lifts_m:
             for e in (UP_WORLD, -UP_WORLD):
-                attempt(functools.partial(_lift_route, a, da, b, db, back, h * e))
+                attempt(functools.partial(_lift_routes, back_m=back, lift_m=h * e))
     back = options.clearances_m[0]
     for h in options.clearances_m[1:]:
         for side_sign in (0.0, 1.0, -1.0):
-            attempt(functools.partial(_via_route, a, da, b, db, back, h, side_sign))
-    for i in pending:
+            attempt(functools.partial(_via_routes, back_m=back, h_m=h, side_sign=side_sign))
+    for i in pending.tolist():
         out[i] = Transit(np.stack([a[i], b[i]]), np.stack([da[i], db[i]]), False)
     return [t for t in out if t is not None]
 
 
-# Route builders take the batch's ``(M, 3)`` arrays, the route's parameters and the move's index.
+# Route builders take P moves' ends (all ``(P, 3)``) and the route's parameters.
 
 
-def _back_off_route(a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, i: int) -> Route:
+def _back_off_routes(a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float) -> Routes:
     """Back off along the handle by ``back_m``, cross, come in."""
-    return np.stack([a[i], a[i] - da[i] * back_m, b[i] - db[i] * back_m, b[i]]), np.stack([da[i], da[i], db[i], db[i]])
+    return np.stack([a, a - da * back_m, b - db * back_m, b], axis=1), np.stack([da, da, db, db], axis=1)
 
 
-def _lift_route(
-    a_all: FloatArray, da_all: FloatArray, b_all: FloatArray, db_all: FloatArray, back_m: float, lift_m: FloatArray, i: int
-) -> Route:
+def _lift_routes(a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, lift_m: FloatArray) -> Routes:
     """Back off, move by ``lift_m`` ``(3,)``, cross, move back, come in: legs parallel to the lift, not diagonal.
 
     A diagonal leg from beside a tube to above it cuts the tube's corner; vertical
     legs clear it by the lift.
     """
-    a, da, b, db = a_all[i], da_all[i], b_all[i], db_all[i]
     au, bu = a - da * back_m, b - db * back_m
-    return np.stack([a, au, au + lift_m, bu + lift_m, bu, b]), np.stack([da, da, da, db, db, db])
+    return np.stack([a, au, au + lift_m, bu + lift_m, bu, b], axis=1), np.stack([da, da, da, db, db, db], axis=1)
 
 
-def _via_route(
-    a_all: FloatArray,
-    da_all: FloatArray,
-    b_all: FloatArray,
-    db_all: FloatArray,
-    back_m: float,
-    h_m: float,
-    side_sign: float,
-    i: int,
-) -> Route:
+def _via_routes(
+    a: FloatArray, da: FloatArray, b: FloatArray, db: FloatArray, back_m: float, h_m: float, side_sign: float
+) -> Routes:
     """Back off, go through a via ``h_m`` above (``side_sign`` 0) or beside (±1) the middle, come in."""
-    a, da, b, db = a_all[i], da_all[i], b_all[i], db_all[i]
     au, bu = a - da * back_m, b - db * back_m
     side = np.cross(bu - au, UP_WORLD)
-    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0.0, 0.0])
-    e = UP_WORLD if side_sign == 0.0 else side_sign * side
+    norm = np.linalg.norm(side, axis=1, keepdims=True)
+    side = np.where(norm > 1e-9, side / np.where(norm > 1e-9, norm, 1.0), np.array([1.0, 0.0, 0.0]))
+    e = np.broadcast_to(UP_WORLD, side.shape) if side_sign == 0.0 else side_sign * side
     via = 0.5 * (au + bu) + e * h_m
-    dv = da if float(np.dot(da, db)) > 0 else db
-    return np.stack([a, au, via, bu, b]), np.stack([da, da, dv, db, db])
+    dv = np.where((np.einsum("ij,ij->i", da, db) > 0)[:, None], da, db)
+    return np.stack([a, au, via, bu, b], axis=1), np.stack([da, da, dv, db, db], axis=1)
