@@ -31,6 +31,9 @@ class _Costs:
     def __init__(self, segments: list[PathSegment]) -> None:
         self.segments = segments
         self.ends = [(tuple(s.positions_m[0].tolist()), tuple(s.positions_m[-1].tolist())) for s in segments]
+        # The swaps re-cost the same (point, segment) pairs many times; the points are
+        # the entry point and segments' exits, so the memo stays small.
+        self._memo: dict[tuple[tuple[float, ...], int], tuple[float, int, tuple[float, ...]]] = {}
 
     def entry(self, here: tuple[float, ...], i: int) -> tuple[float, int, tuple[float, ...]]:
         """Cost of entering segment ``i`` from ``here``: (distance, entry pose index, exit point).
@@ -38,15 +41,21 @@ class _Costs:
         A loop is entered at its nearest pose and left there after one round; an open
         segment at its nearer end and left at the other.
         """
+        known = self._memo.get((here, i))
+        if known is not None:
+            return known
         seg = self.segments[i]
         if seg.closed:
             d = seg.positions_m - np.asarray(here)
             d2 = np.einsum("ij,ij->i", d, d)
             k = int(np.argmin(d2))
-            return math.sqrt(float(d2[k])), k, tuple(seg.positions_m[k].tolist())
-        first, last = self.ends[i]
-        d0, d1 = math.dist(here, first), math.dist(here, last)
-        return (d0, 0, last) if d0 <= d1 else (d1, len(seg.positions_m) - 1, first)
+            result = (math.sqrt(float(d2[k])), k, tuple(seg.positions_m[k].tolist()))
+        else:
+            first, last = self.ends[i]
+            d0, d1 = math.dist(here, first), math.dist(here, last)
+            result = (d0, 0, last) if d0 <= d1 else (d1, len(seg.positions_m) - 1, first)
+        self._memo[(here, i)] = result
+        return result
 
     def sequence(self, here: tuple[float, ...], seq: list[int]) -> float:
         total = 0.0
