@@ -201,12 +201,12 @@ def plan_transits(
     Both ends are planned poses that the caller has found clear (reachability), so
     they are not checked again.
 
-    Each move is straight if it can be. Else, in this order, the first route that is
-    clear: back off along the handle by a growing clearance, cross there and come
-    down; lift (or lower) the probe vertically, cross, and come back — the way round
-    a tube that lies along the handle beside the pose, where the removed poses of a
-    loop are; detour over the top or to either side through a via point beside the
-    move's middle. A move with no clear way is kept straight and marked not clear.
+    Each move is straight if it can be. Else the shortest clear detour of these:
+    back off along the handle by a clearance, cross there and come down; lift (or
+    lower) the probe vertically, cross, and come back — the way round a tube that
+    lies along the handle beside the pose, where the removed poses of a loop are;
+    go through a via point above or to either side of the move's middle. A move with
+    no clear way is kept straight and marked not clear.
     """
     a, da, b, db = (np.asarray(x, dtype=np.float64).reshape(-1, 3) for x in (a, da, b, db))
     out: list[Transit | None] = [None] * len(a)
@@ -223,19 +223,35 @@ def plan_transits(
         pending = pending[~ok]
 
     attempt(lambda a, da, b, db: (np.stack([a, b], axis=1), np.stack([da, db], axis=1)))
-    for h in options.clearances_m:
-        attempt(functools.partial(_back_off_routes, back_m=h))
-    for back in options.lift_backs_m:
-        for h in options.lifts_m:
-            for e in (UP_WORLD, -UP_WORLD):
-                attempt(functools.partial(_lift_routes, back_m=back, lift_m=h * e))
-    back = options.clearances_m[0]
-    for h in options.clearances_m[1:]:
-        for side_sign in (0.0, 1.0, -1.0):
-            attempt(functools.partial(_via_routes, back_m=back, h_m=h, side_sign=side_sign))
+    for _, _, route in _detours_shortest_first(options):
+        attempt(route)
     for i in pending.tolist():
         out[i] = Transit(np.stack([a[i], b[i]]), np.stack([da[i], db[i]]), False)
     return [t for t in out if t is not None]
+
+
+RouteBuilder = Callable[[FloatArray, FloatArray, FloatArray, FloatArray], Routes]
+
+
+def _detours_shortest_first(options: TransitOptions) -> list[tuple[float, int, RouteBuilder]]:
+    """Every detour the options allow, by the length it adds (out and back), the shortest first.
+
+    So a move takes the shortest detour that is clear, and the few moves that need
+    a via over the top do not first try every longer lift.
+    """
+    detours: list[tuple[float, int, RouteBuilder]] = []
+    for h in options.clearances_m:
+        detours.append((2 * h, len(detours), functools.partial(_back_off_routes, back_m=h)))
+    for back in options.lift_backs_m:
+        for h in options.lifts_m:
+            for e in (UP_WORLD, -UP_WORLD):
+                detours.append((2 * (back + h), len(detours), functools.partial(_lift_routes, back_m=back, lift_m=h * e)))
+    back = options.clearances_m[0]
+    for h in options.clearances_m[1:]:
+        for side_sign in (0.0, 1.0, -1.0):
+            route = functools.partial(_via_routes, back_m=back, h_m=h, side_sign=side_sign)
+            detours.append((2 * (back + h), len(detours), route))
+    return sorted(detours, key=lambda d: (d[0], d[1]))
 
 
 # Route builders take P moves' ends (all ``(P, 3)``) and the route's parameters.
