@@ -58,7 +58,8 @@ COLOUR_BY = ("segment kind", "speed")
 class GuidanceSession:
     """The guidance state of one viser client."""
 
-    def __init__(self, hub: ViewerHub, client: viser.ClientHandle) -> None:
+    def __init__(self, hub: ViewerHub, client: viser.ClientHandle, plan_id: int | None = None) -> None:
+        """``plan_id``: the stored plan to open (default, or if there is no such plan: the newest)."""
         self.hub = hub
         self.client = client
         self.lock = threading.RLock()
@@ -82,16 +83,17 @@ class GuidanceSession:
         self._last_chart = 0.0
         self.window: WindowDetail | None = None
         self.near: range | None = None
-        self._build_gui()
+        self._build_gui(plan_id)
 
     # --- GUI -------------------------------------------------------------------------
 
-    def _build_gui(self) -> None:
+    def _build_gui(self, plan_id: int | None) -> None:
         gui = self.client.gui
         gui.configure_theme(show_share_button=False, control_width="large", titlebar_content=None, show_logo=False)
         options = self.hub.plan_options()
+        asked = next((o for o in options if o.split(":")[0] == str(plan_id)), None)
         self.plan_dropdown = gui.add_dropdown(
-            "Plan", options or ("(no stored plan)",), initial_value=(options[0] if options else None)
+            "Plan", options or ("(no stored plan)",), initial_value=asked or (options[0] if options else None)
         )
         self.plan_dropdown.on_update(lambda _: self._load_selected())
         with gui.add_folder("Step through the poses"):

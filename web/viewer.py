@@ -102,10 +102,7 @@ class ViewerHub:
     def _connected(self, client: viser.ClientHandle) -> None:
         claim = self._claim_of(client)
         try:
-            session = GuidanceSession(self, client)
-            plan_id = claim.plan_id if claim is not None else None
-            if plan_id is not None:
-                session.select_plan(plan_id)
+            session = GuidanceSession(self, client, claim.plan_id if claim is not None else None)
         except Exception:
             log.exception("viewer: could not set up the guidance for client %s", client.client_id)
             return
