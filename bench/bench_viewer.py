@@ -16,7 +16,8 @@ Run: ``.venv/bin/python bench/bench_viewer.py [--fittings 5000] [--steps 30] [--
    opening ``/viewer/?plan=ID`` to the panel showing pose 1 (the server
    prepares the plan on this first visit) and again for a second visit (the
    prepared plan is shared), the bytes the viewer's websocket received, frames
-   per second over 3 s while idle, the median and worst latency of a step
+   per second over 3 s while idle and while playing (the chart then runs at
+   25 Hz), the median and worst latency of a step
    (the arrow key, to the panel showing the next pose) over ``--steps`` steps, and of
    ``--jumps`` jumps across the plant with the pose box (each moves the
    full-resolution window).
@@ -45,6 +46,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 CHROMIUM = "/usr/bin/chromium"
+FPS_JS = (
+    "() => new Promise(r => { let n = 0; const t0 = performance.now();"
+    " const f = () => { n++; if (performance.now() - t0 < 3000) requestAnimationFrame(f);"
+    " else r(Math.round(10 * n * 1000 / (performance.now() - t0)) / 10); }; requestAnimationFrame(f); })"
+)
+"""Animation frames per second over 3 s."""
 
 
 def plan_document(fittings: int, cache: Path) -> Path:
@@ -222,11 +229,16 @@ def browser_figures(document: Path, n_poses: int, steps: int, jumps: int) -> dic
                     if visit == "second":
                         break
                     context.close()
-                out["idle_fps"] = page.evaluate(
-                    "() => new Promise(r => { let n = 0; const t0 = performance.now();"
-                    " const f = () => { n++; if (performance.now() - t0 < 3000) requestAnimationFrame(f);"
-                    " else r(Math.round(10 * n * 1000 / (performance.now() - t0)) / 10); }; requestAnimationFrame(f); })"
-                )
+                out["idle_fps"] = page.evaluate(FPS_JS)
+                page.get_by_role("button", name="Play").click()  # the probe moves, the chart runs at 25 Hz
+                out["playing_fps"] = page.evaluate(FPS_JS)
+                page.get_by_role("button", name="Pause").click()
+                page.get_by_role("button", name="Play").wait_for()
+                page.get_by_role("button", name="Previous").click()  # back to the first pose (play moved on)
+                box = _pose_box(page)
+                box.fill("0")
+                box.press("Enter")
+                page.get_by_text(f"Pose 1 of {n_poses}").wait_for()
                 step_s = []
                 page.get_by_role("button", name="Next").click()  # the first by the button, then the arrow key
                 page.get_by_text(f"Pose 2 of {n_poses}").wait_for()
