@@ -47,7 +47,7 @@ from planner.leak_ensemble import Site
 from planner.model import Layout
 from planner.pipeline import PlanOptions, plan_world, prepare, sensor_from, sites_of
 from planner.plan import Plan, Segment, pose_steps
-from planner.verify import FeatureResult, VerifyOptions, _inspection_ranges, _probe_axes, _SiteEvaluator
+from planner.verify import FeatureResult, SiteEvaluator, VerifyOptions, inspection_ranges, probe_axes
 from rules.table import TOPOLOGY_RULES
 from rules.velocity import max_speed_for_margin
 from sniffpath.conventions import FloatArray
@@ -205,13 +205,13 @@ class _Repairer:
         world: WorldLayout,
         catalog: FeatureCatalog,
         options: PlanOptions,
-        evaluator: _SiteEvaluator | None = None,
+        evaluator: SiteEvaluator | None = None,
         switchable: frozenset[str] = frozenset(),
     ) -> None:
         self.plan = plan
         self.options = options
         self.sensor = sensor_from(catalog, plan.sensor)
-        self.evaluator = evaluator or _SiteEvaluator(
+        self.evaluator = evaluator or SiteEvaluator(
             self.sensor,
             VerifyOptions(options.required_margin, options.n_directions, options.repetitions, options.seed, baseline=False),
         )
@@ -221,8 +221,8 @@ class _Repairer:
         """Fitting -> the site that asked for loops, its result as planned and at the floor."""
         self.sites = [s for c in layout.components for s in sites_of(c.id, world, options)]
         self.pipes = {p.id for p in layout.pipes}
-        self.axes = _probe_axes(plan)
-        ranges = _inspection_ranges(plan)
+        self.axes = probe_axes(plan)
+        ranges = inspection_ranges(plan)
         self.range_of = {
             self.key(s): ranges.get(
                 (s.component_id, s.feature_id) if s.component_id in self.pipes else (s.component_id, None), (0, 0)
@@ -446,7 +446,7 @@ def repair_plan(
     switchable = (
         frozenset(f.id for f in layout.fittings if f.attributes.mode == "auto") if plan.layout is not None else frozenset()
     )
-    evaluator: _SiteEvaluator | None = None
+    evaluator: SiteEvaluator | None = None
     before: dict[Key, float] | None = None
     switch_notes: list[str] = []
     current, rounds = plan, 0

@@ -109,7 +109,7 @@ class VerificationReport:
         return out
 
 
-class _SiteEvaluator:
+class SiteEvaluator:
     """Runs a site's leak ensemble against the poses near it, with a geometric cache."""
 
     def __init__(self, sensor: SensorProfile, options: VerifyOptions) -> None:
@@ -168,14 +168,14 @@ class _SiteEvaluator:
         )
 
 
-def _probe_axes(plan: Plan) -> FloatArray:
+def probe_axes(plan: Plan) -> FloatArray:
     if plan.n_poses == 0:
         return np.zeros((0, 3))
     R = matrix_from_quat_wxyz(plan.wxyz)
     return np.asarray(R @ PROBE_AXIS_PROBE, dtype=np.float64)
 
 
-def _inspection_ranges(plan: Plan) -> dict[tuple[str, str | None], tuple[int, int]]:
+def inspection_ranges(plan: Plan) -> dict[tuple[str, str | None], tuple[int, int]]:
     """Pose range ``[start, stop)`` of each component's inspection, and of each pipe run's segment.
 
     A fitting's range runs from its first to its last inspection pose, transits
@@ -196,10 +196,10 @@ def _inspection_ranges(plan: Plan) -> dict[tuple[str, str | None], tuple[int, in
     return ranges
 
 
-def _verdict(plan: Plan, sites: list[Site], pipes: set[str], evaluator: _SiteEvaluator, required: float) -> Verdict:
+def _verdict(plan: Plan, sites: list[Site], pipes: set[str], evaluator: SiteEvaluator, required: float) -> Verdict:
     """Each site is credited with what its own component's inspection registers (conservative, and cacheable)."""
-    axes = _probe_axes(plan)
-    ranges = _inspection_ranges(plan)
+    axes = probe_axes(plan)
+    ranges = inspection_ranges(plan)
     results = []
     for site in sites:
         key = (site.component_id, site.feature_id) if site.component_id in pipes else (site.component_id, None)
@@ -228,7 +228,7 @@ def verify_plan(
     )
     t0 = time.perf_counter()
     sites = [s for c in layout.components for s in sites_of(c.id, world, plan_options)]
-    evaluator = _SiteEvaluator(sensor, options)
+    evaluator = SiteEvaluator(sensor, options)
     pipes = {p.id for p in layout.pipes}
     verdict = _verdict(plan, sites, pipes, evaluator, options.required_margin)
     t1 = time.perf_counter()
