@@ -90,7 +90,7 @@ class GuidanceSession:
     def _build_gui(self, plan_id: int | None) -> None:
         gui = self.client.gui
         gui.configure_theme(show_share_button=False, control_width="large", titlebar_content=None, show_logo=False)
-        options = self.hub.plan_options()
+        options = self.hub.plan_options(must_hold=plan_id)
         asked = next((o for o in options if o.split(":")[0] == str(plan_id)), None)
         self.plan_dropdown = gui.add_dropdown(
             "Plan", options or ("(no stored plan)",), initial_value=asked or (options[0] if options else None)
@@ -162,7 +162,7 @@ class GuidanceSession:
 
     def select_plan(self, plan_id: int) -> None:
         """Show stored plan ``plan_id`` (refreshes the dropdown)."""
-        options = self.hub.plan_options()
+        options = self.hub.plan_options(must_hold=plan_id)
         match = next((o for o in options if o.split(":")[0] == str(plan_id)), None)
         if match is None:
             return

@@ -34,6 +34,9 @@ from web.scene import PlanCache
 
 log = logging.getLogger(__name__)
 
+OPTIONS_MAX_AGE_S = 10.0
+"""How long the hub keeps its list of stored plans for the dropdown."""
+
 VISER_INDEX = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 """The built viser client (one self-contained page, shipped in the wheel)."""
 
@@ -57,6 +60,8 @@ class ViewerHub:
         self.sessions: dict[int, GuidanceSession] = {}
         self._lock = threading.Lock()
         self._pending: ClientClaim | None = None
+        self._options: tuple[float, tuple[str, ...]] | None = None
+        self._options_lock = threading.Lock()
         self.connect_gate = asyncio.Lock()
         """Held by a relay from opening its upstream connection until viser announces the client (or a timeout)."""
         self.server = viser.ViserServer(host=host, port=0, label="SniffPath guidance", verbose=False)
@@ -74,9 +79,22 @@ class ViewerHub:
         """The port viser actually bound (it moves on if the asked one is taken)."""
         return int(self.server.get_port())
 
-    def plan_options(self) -> tuple[str, ...]:
-        """Stored plans for the dropdown, newest first: ``"ID: name"``."""
-        return tuple(f"{s.id}: {s.name}" for s in reversed(documents.list_plans(self.database)))
+    def plan_options(self, must_hold: int | None = None) -> tuple[str, ...]:
+        """Stored plans for the dropdown, newest first: ``"ID: name"``.
+
+        Listing reads every stored plan's document, seconds for large plans, so
+        the list is kept for :data:`OPTIONS_MAX_AGE_S`; it is read again sooner
+        if it does not hold plan ``must_hold``.
+        """
+        with self._options_lock:
+            now = time.monotonic()
+            cached = self._options
+            fresh = cached is not None and bool(cached[1]) and now - cached[0] < OPTIONS_MAX_AGE_S
+            if cached is not None and fresh and (must_hold is None or any(o.split(":")[0] == str(must_hold) for o in cached[1])):
+                return cached[1]
+            options = tuple(f"{s.id}: {s.name}" for s in reversed(documents.list_plans(self.database)))
+            self._options = (now, options)
+            return options
 
     def expect_client(self, plan_id: int | None) -> ClientClaim:
         """The next client viser announces asked for ``plan_id`` (call while holding :attr:`connect_gate`)."""
