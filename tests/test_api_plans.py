@@ -84,3 +84,23 @@ def test_verify_reports_every_feature_and_the_straight_baseline(client_and_layou
     }
     assert isinstance(baseline["verified"], bool)
     assert client.post(f"/api/plans/{plan['id']}/verify", headers=EDITOR).json() == report  # kept, not recomputed
+
+
+def test_plans_are_repaired_unless_asked_for_a_draft(make_api_client: Callable[..., Any], tmp_path: Any) -> None:
+    """A small generated plant has a run that misses the margin at the table's speed: repair slows it."""
+    import yaml
+
+    from planner.examples import electrolyzer
+
+    client = make_api_client()
+    body = yaml.safe_dump(electrolyzer(2, seed=0)).encode()
+    r = client.post("/api/layouts", files={"file": ("plant.yaml", body)}, headers=EDITOR)
+    assert r.status_code == 201, r.text
+    layout_id = int(r.json()["id"])
+    repaired = client.post("/api/plans", json={"layout_id": layout_id}, headers=EDITOR).json()["plan"]
+    draft = client.post("/api/plans", json={"layout_id": layout_id, "repair": False}, headers=EDITOR).json()["plan"]
+    notes = [w for w in repaired["warnings"] if "to reach SM_kons" in w]
+    assert notes and not [w for w in draft["warnings"] if "to reach SM_kons" in w]
+    assert repaired["totals"]["duration_s"] > draft["totals"]["duration_s"]
+    r = client.post("/api/plans", json={"layout_id": layout_id, "repair": "maybe"}, headers=EDITOR)
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "repair"

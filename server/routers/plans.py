@@ -47,7 +47,7 @@ def check_plan_request(body: PlanCreate, db: Database) -> tuple[StoredDocument, 
     from planner.pipeline import PlanOptions, check_options, sensor_from
 
     stored_layout = repo.get_layout(db, body.layout_id)
-    options = PlanOptions(sensor=body.sensor, min_rate_mln_min=body.min_rate_mln_min, strategy=body.strategy)
+    options = PlanOptions(sensor=body.sensor, min_rate_mln_min=body.min_rate_mln_min, strategy=body.strategy, repair=body.repair)
     check_options(options)
     sensor_from(catalog_of(db), body.sensor)
     return stored_layout, options

@@ -26,6 +26,10 @@ class PlanCreate(StrictBody):
     ] = 20.0
     strategy: Annotated[str | None, Field(description="nearest | bottom_up | manual; default: the layout's own strategy.")] = None
     name: Annotated[str | None, Field(min_length=1, max_length=200, pattern=NAME_PATTERN)] = None
+    repair: Annotated[
+        bool,
+        Field(description="Verify the plan and repair what misses the margin (slower segments, dwells); false: a draft."),
+    ] = True
 
 
 class PlanSummaryPublic(BaseModel):
