@@ -27,6 +27,9 @@ from sniffpath.conventions import FloatArray
 WORKER_MIN_NODES = 2_000
 """Order in a worker process from this many components on."""
 
+WORKER_GRACE_S = 60.0
+"""How long past its search budget a worker may take (start-up, pickles) before it is killed."""
+
 Job = tuple[str, Sequence[Node], FloatArray | None, Sequence[Link], float]
 """(strategy, nodes, start, links, time budget in s): what the worker is sent."""
 
@@ -70,7 +73,11 @@ def start_order(
     talker.start()
 
     def collect() -> tuple[list[Visit], bool]:
-        talker.join()
+        talker.join(budget_s + WORKER_GRACE_S)
+        if talker.is_alive():  # a hung worker: its search has a deadline, so something else is wrong
+            worker.kill()
+            talker.join()
+            return _order(job), False
         if worker.returncode == 0:
             try:
                 visits = pickle.loads(answer["out"])

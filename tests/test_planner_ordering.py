@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 import pytest
@@ -197,3 +198,18 @@ def test_the_local_search_converges_before_its_time_budget_so_the_order_is_repro
     default = order_nearest(nodes, layout.start_world_m, links, time_budget_s=PlanOptions().order_time_budget_s)
     unbounded = order_nearest(nodes, layout.start_world_m, links, time_budget_s=1e6)
     assert _same_visits(default, unbounded)
+
+
+def test_a_hung_worker_is_killed_and_the_order_computed_in_process(monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
+    from planner import order_worker
+
+    hang = tmp_path / "hang.sh"
+    hang.write_text("#!/bin/sh\nexec sleep 600\n")
+    hang.chmod(0o755)
+    nodes, start = _worker_job(8)
+    monkeypatch.setattr(order_worker, "WORKER_MIN_NODES", 1)
+    monkeypatch.setattr(order_worker, "WORKER_GRACE_S", 0.5)
+    monkeypatch.setattr(order_worker.sys, "executable", str(hang))
+    visits, in_worker = order_worker.start_order("nearest", nodes, start, [], 0.1)()
+    assert not in_worker
+    assert _same_visits(visits, order_nearest(nodes, start))
