@@ -117,7 +117,11 @@ class ObstacleIndex:
     CHUNK_M = 0.02
     VOXEL_M = 0.008
     PAD_M = 0.008
-    """Distances are exact up to this far from a solid; beyond it a query reports its cap."""
+    """Distances are exact up to this far from a solid; beyond it a query reports its cap.
+
+    It must exceed the broad chain's largest sphere plus the clearance (7.35 + 0.5 mm
+    for the default probe); :meth:`rod_collides` falls back to the exact check if not.
+    """
 
     def __init__(self, bodies: Mapping[str, Iterable[Cylinder]], planes: Iterable[MountingPlane] = ()) -> None:
         cylinders = [c for cyls in bodies.values() for c in cyls]
@@ -314,8 +318,8 @@ class ObstacleIndex:
 
         The same answer as ``rod_clearance_m(...) < probe.clearance_m``, found in two
         phases: most poses (transits, or the handle far from everything) are cleared by
-        the sparser covering chain of :meth:`ProbeBody.broad_chain_m` (2/3 of the
-        points); only the rest get the exact check.
+        the sparser covering chain of :meth:`ProbeBody.broad_chain_m` (14 points
+        against the exact 33 for the default probe); only the rest get the exact check.
         """
         tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
         dirs = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
