@@ -124,6 +124,14 @@ def list_plans(db: Database) -> list[StoredDocument]:
     return _list(db, StoredPlanRow)
 
 
+def plan_names(db: Database) -> list[tuple[int, str]]:
+    """(id, name) of every stored plan, oldest first, without reading the documents (a large plan's is tens of MB)."""
+    with db.reading() as session:
+        return [
+            (int(i), str(n)) for i, n in session.execute(select(StoredPlanRow.id, StoredPlanRow.name).order_by(StoredPlanRow.id))
+        ]
+
+
 def get_plan(db: Database, plan_id: int) -> StoredDocument:
     """The stored plan with that id; NotFoundError if none."""
     return _get(db, StoredPlanRow, plan_id, "stored plan")

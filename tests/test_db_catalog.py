@@ -11,7 +11,17 @@ import pytest
 from sqlalchemy import func, select
 
 from db.catalog import DatabaseCatalog
-from db.documents import create_layout, create_plan, delete_layout, get_layout, layouts_using, list_layouts, plans_using
+from db.documents import (
+    create_layout,
+    create_plan,
+    delete_layout,
+    get_layout,
+    layouts_using,
+    list_layouts,
+    list_plans,
+    plan_names,
+    plans_using,
+)
 from db.engine import Database
 from db.errors import InUseError, StaleVersionError
 from db.fitting_types import create_fitting_type, delete_fitting_type, find_fitting_type, update_fitting_type
@@ -173,6 +183,10 @@ def test_stored_layouts_and_plans_record_their_fitting_types(seeded_database: Da
     used = layout.fitting_types[0]
     assert [d.name for d in layouts_using(seeded_database, used)] == ["bend demo"]
     assert [d.name for d in plans_using(seeded_database, used)] == ["bend plan"]
+    second = create_plan(seeded_database, "bend plan 2", {"format": "sniffpath.plan/1", "layout": layout_doc, "poses": []})
+    # The viewer's list: names in storage order, the same as the full listing's, without the documents.
+    assert plan_names(seeded_database) == [(plan.id, "bend plan"), (second.id, "bend plan 2")]
+    assert plan_names(seeded_database) == [(d.id, d.name) for d in list_plans(seeded_database)]
 
 
 def test_deleting_a_used_fitting_type_is_refused_naming_the_users(seeded_database: Database) -> None:

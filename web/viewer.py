@@ -82,9 +82,8 @@ class ViewerHub:
     def plan_options(self, must_hold: int | None = None) -> tuple[str, ...]:
         """Stored plans for the dropdown, newest first: ``"ID: name"``.
 
-        Listing reads every stored plan's document, seconds for large plans, so
-        the list is kept for :data:`OPTIONS_MAX_AGE_S`; it is read again sooner
-        if it does not hold plan ``must_hold``.
+        The list (names only, no documents) is kept for :data:`OPTIONS_MAX_AGE_S`;
+        it is read again sooner if it does not hold plan ``must_hold``.
         """
         with self._options_lock:
             now = time.monotonic()
@@ -92,7 +91,7 @@ class ViewerHub:
             fresh = cached is not None and bool(cached[1]) and now - cached[0] < OPTIONS_MAX_AGE_S
             if cached is not None and fresh and (must_hold is None or any(o.split(":")[0] == str(must_hold) for o in cached[1])):
                 return cached[1]
-            options = tuple(f"{s.id}: {s.name}" for s in reversed(documents.list_plans(self.database)))
+            options = tuple(f"{i}: {name}" for i, name in reversed(documents.plan_names(self.database)))
             self._options = (now, options)
             return options
 
