@@ -18,7 +18,7 @@ collides with any component (its own nuts included).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -447,26 +447,37 @@ def fitting_segments(
         if warn:
             warnings.append(warn)
         choices.append((path, topology))
-    # Identical fittings at the same orientation get identical paths up to translation.
-    key = (fitting.fitting_type, np.round(fitting.T_world_component[:3, :3], 9).tobytes(), tuple(choices), options)
-    cached = _FITTING_PATHS.get(key)
-    if cached is None:
-        cached = []
+
+    def generate() -> list[PathSegment]:
+        out: list[PathSegment] = []
         for line, (path, topology) in zip(lines, choices, strict=True):
             if path == "straight":
-                cached.append(straight_pass_over_leg(fitting, line, body, topology, options))
+                out.append(straight_pass_over_leg(fitting, line, body, topology, options))
             else:
-                cached += [loop_round_feature(fitting, f, body, topology, options) for f in line]
-        cached = [replace(seg, positions_m=seg.positions_m - fitting.position_world_m) for seg in cached]
+                out += [loop_round_feature(fitting, f, body, topology, options) for f in line]
+        return out
+
+    return _at_fitting(fitting, (tuple(choices), options), generate), warnings
+
+
+def _at_fitting(fitting: FittingSpec, key: tuple[object, ...], generate: Callable[[], list[PathSegment]]) -> list[PathSegment]:
+    """``generate()``'s paths for this fitting, cached by type, rotation and ``key``.
+
+    Identical fittings at the same orientation get identical paths up to translation,
+    so the paths are kept relative to the fitting's origin and moved to each one.
+    """
+    full_key = (fitting.fitting_type, np.round(fitting.T_world_component[:3, :3], 9).tobytes(), *key)
+    cached = _FITTING_PATHS.get(full_key)
+    if cached is None:
+        cached = [replace(seg, positions_m=seg.positions_m - fitting.position_world_m) for seg in generate()]
         if len(_FITTING_PATHS) > 4096:
             _FITTING_PATHS.clear()
-        _FITTING_PATHS[key] = cached
-    segments = [replace(seg, component_id=fitting.id, positions_m=seg.positions_m + fitting.position_world_m) for seg in cached]
-    return segments, warnings
+        _FITTING_PATHS[full_key] = cached
+    return [replace(seg, component_id=fitting.id, positions_m=seg.positions_m + fitting.position_world_m) for seg in cached]
 
 
 _FITTING_PATHS: dict[object, list[PathSegment]] = {}
-"""Generated fitting paths relative to the fitting's origin, by type, rotation, path choice and options."""
+"""Generated fitting paths relative to the fitting's origin (:func:`_at_fitting`), by type, rotation and what was generated."""
 
 
 # --- reachability ---------------------------------------------------------------------
@@ -576,21 +587,15 @@ def _loops_for_blocked_passes(
             for f in world.features[c.id]:
                 if f.feature_id not in missing:
                     continue
-                # Like the fitting paths: the same type at the same rotation loops alike.
-                key = (c.fitting_type, np.round(c.T_world_component[:3, :3], 9).tobytes(), f.feature_id, seg.topology, options)
-                rel = _FALLBACK_LOOPS.get(key)
-                if rel is None:
-                    loop = loop_round_feature(c, f, world.bodies[c.id], seg.topology or "", options)
-                    rel = replace(loop, positions_m=loop.positions_m - c.position_world_m)
-                    if len(_FALLBACK_LOOPS) > 4096:
-                        _FALLBACK_LOOPS.clear()
-                    _FALLBACK_LOOPS[key] = rel
-                extra.append((c, replace(rel, component_id=c.id, positions_m=rel.positions_m + c.position_world_m)))
+                topology = seg.topology or ""
+                # Called at once by _at_fitting when not cached, so the loop variables are current.
+                loops = _at_fitting(
+                    c,
+                    ("blocked-pass loop", f.feature_id, topology, options),
+                    lambda: [loop_round_feature(c, f, world.bodies[c.id], topology, options)],  # noqa: B023
+                )
+                extra += [(c, loop) for loop in loops]
     return extra
-
-
-_FALLBACK_LOOPS: dict[object, PathSegment] = {}
-"""Loops of :func:`_loops_for_blocked_passes` relative to the fitting's origin."""
 
 
 def filter_reachable(
