@@ -17,7 +17,8 @@ that covers the exact one, and measure exactly only the poses it cannot clear.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -239,15 +240,7 @@ class ObstacleIndex:
         Negative inside a solid or behind a plane.
         """
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
-        if len(pts) <= self.BLOCK:
-            return self._clearance_block(pts, limit_m)
-        from concurrent.futures import ThreadPoolExecutor
-
-        blocks = [pts[i : i + self.BLOCK] for i in range(0, len(pts), self.BLOCK)]
-        # numpy releases the GIL in the heavy kernels, so two threads use both cores.
-        with ThreadPoolExecutor(max_workers=2) as pool:
-            parts = list(pool.map(lambda b: self._clearance_block(b, limit_m), blocks))
-        return np.concatenate(parts)
+        return _in_blocks(len(pts), self.BLOCK, lambda i: self._clearance_block(pts[i : i + self.BLOCK], limit_m))
 
     def _clearance_block(self, pts: FloatArray, limit_m: float | None) -> FloatArray:
         limit = self.PAD_M if limit_m is None else min(limit_m, self.PAD_M)
@@ -277,9 +270,9 @@ class ObstacleIndex:
     """Poses per block in rod queries: each block's sphere centres are built and measured while they are in cache."""
 
     def _chain_gap_m(
-        self, tips: FloatArray, dirs: FloatArray, offsets: FloatArray, radii: FloatArray, rim_radius_m: float | None
+        self, tips: FloatArray, dirs: FloatArray, offsets: FloatArray, radii: FloatArray, rim_of: ProbeBody | None
     ) -> FloatArray:
-        """Smallest gap ``(P,)`` of a sphere chain (``offsets``/``radii`` ``(S,)``) and, if given, end-face rim points."""
+        """Smallest gap ``(P,)`` of a sphere chain (``offsets``/``radii`` ``(S,)``) and, if given, the probe's end-face rim."""
 
         def block(i: int) -> FloatArray:
             t, d = tips[i : i + self.POSE_BLOCK], dirs[i : i + self.POSE_BLOCK]
@@ -287,19 +280,12 @@ class ObstacleIndex:
             gap = (self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]).min(
                 axis=1, initial=np.inf
             )
-            if rim_radius_m is None:
+            if rim_of is None:
                 return gap
-            rim = tip_rim_points(t, d, ProbeBody(radius_m=rim_radius_m))
+            rim = tip_rim_points(t, d, rim_of)
             return np.minimum(gap, self._clearance_block(rim.reshape(-1, 3), None).reshape(len(t), -1).min(axis=1))
 
-        starts = range(0, len(tips), self.POSE_BLOCK)
-        if len(starts) <= 1:
-            return block(0) if len(tips) else np.zeros(0)
-        from concurrent.futures import ThreadPoolExecutor
-
-        # numpy releases the GIL in the heavy kernels, so two threads use both cores.
-        with ThreadPoolExecutor(max_workers=2) as pool:
-            return np.concatenate(list(pool.map(block, starts)))
+        return _in_blocks(len(tips), self.POSE_BLOCK, block)
 
     def rod_clearance_m(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
         """Smallest gap ``(P,)`` between the probe rod and any solid or plane, for P poses.
@@ -311,7 +297,7 @@ class ObstacleIndex:
         """
         tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
         dirs = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
-        return self._chain_gap_m(tips, dirs, probe.sample_offsets_m(), probe.sample_radii_m(), probe.radius_m)
+        return self._chain_gap_m(tips, dirs, probe.sample_offsets_m(), probe.sample_radii_m(), probe)
 
     def rod_collides(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> np.ndarray:
         """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane.
@@ -331,3 +317,15 @@ class ObstacleIndex:
         if len(unsure):
             out[unsure] = self.rod_clearance_m(tips[unsure], dirs[unsure], probe) < probe.clearance_m
         return out
+
+
+def _in_blocks(n: int, size: int, block: Callable[[int], FloatArray]) -> FloatArray:
+    """``block(i)`` for the blocks starting at ``0, size, 2*size, ... < n``, concatenated; on two threads if more than one.
+
+    numpy releases the GIL in the heavy kernels, so two threads use both cores.
+    """
+    starts = range(0, n, size)
+    if len(starts) <= 1:
+        return block(0) if n else np.zeros(0)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return np.concatenate(list(pool.map(block, starts)))
