@@ -13,6 +13,10 @@ Fitted to, and only to:
 4. the F_v anchor of paper Sec. rules:model: a scan over the upward hole retains
    about 70 % / 21 % of the static peak at 20 mm/s (T90 1 s / 8 s).
 
+Set from a statement, not fitted (:data:`FIXED`): the tilt capture, from Sec.
+res:static:angle (the probe centred above the leak and rotated about its tip reads
+about 10 % less at 75° and 25 % less at 90°).
+
 The mass spectrometer's stand-off (0.25 cm at the sideways 20 mln/min slit) is
 reported, not fitted: it does not contradict the still-air diffusion bound
 (DESIGN §4 caps the mean, it is no floor at a point), but the model's isotropic
@@ -69,6 +73,9 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "wrap_length_m": (0.002, 0.08),
 }
 FITTED = tuple(BOUNDS)
+FIXED: dict[str, float] = {"tilt_loss_75deg": 0.10, "tilt_loss_90deg": 0.25}
+"""Set from a statement directly, not fitted: the tilt capture from Sec. res:static:angle (with the probe centred
+above the leak and rotated about its tip, the reading fell by roughly 10 % at 75° and up to 25 % at 90°)."""
 START: dict[str, float] = {
     "sigma0_m": 0.00536454,
     "spread": 0.147968,
@@ -136,6 +143,8 @@ WHAT = {
     "wrap_m": "the wrap: extra width round the pipe of the wall-attached gas at the orifice (decays with wrap_length_m)",
     "wrap_length_m": "plume path over which the wrap decays",
     "clearance_factor": "the plume centre keeps this many normal widths off a surface",
+    "tilt_loss_75deg": "tilt capture: share of the reading lost with the probe axis 75 deg off the inward surface normal",
+    "tilt_loss_90deg": "tilt capture: share of the reading lost with the probe axis 90 deg off the inward surface normal",
     "max_path_m": "plume path followed from the orifice",
 }
 
@@ -235,6 +244,11 @@ def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) 
         v = getattr(params, f.name)
         if f.name in FITTED:
             src = "fitted: Table res:eval 10 mm/s rows (mean and sigma) + Sec. res:static statements + F_v anchor"
+        elif f.name in FIXED:
+            src = (
+                "fixed from paper Sec. res:static:angle (probe centred above the leak, rotated about its tip: roughly "
+                "10 % less at 75 deg, up to 25 % at 90 deg); checked by the tilt_*deg_ratio statements"
+            )
         elif f.name == "clearance_factor":
             src = "fixed: numerical (keeps the puff centre off the wall)"
         else:
@@ -299,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
         r = residuals(CALIBRATION, verbose=True)
         print(0.5 * float(r @ r))
         return 0
-    base = FieldParams()
+    base = FieldParams().with_values(**FIXED)
     x0 = vector_from_params(base.with_values(**START))
     lo = np.log([BOUNDS[n][0] for n in FITTED])
     hi = np.log([BOUNDS[n][1] for n in FITTED])

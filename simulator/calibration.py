@@ -6,6 +6,7 @@ Each parameter carries what it was fitted to (or why it is fixed) in the JSON.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Final
@@ -60,9 +61,27 @@ class FieldParams:
     spreads round the component before it rises; 0: the attached gas is as wide round the pipe as along it."""
     wrap_length_m: float = 0.01
     """Plume path over which the wrap decays (the rising layer narrows to its own spread)."""
+    tilt_loss_75deg: float = 0.0
+    """Tilt-dependent capture: the share of the reading lost when the probe axis is 75° off the inward surface
+    normal (the aspirated inlet draws from the half-space it faces); with ``tilt_loss_90deg`` it sets the law
+    ``1 - k max(0, cos a0 - cos a)`` (:func:`tilt_law`). 0 and 0: no orientation effect."""
+    tilt_loss_90deg: float = 0.0
+    """Share of the reading lost with the probe axis 90° off the inward surface normal (probe parallel to the wall)."""
 
     def with_values(self, **values: float) -> FieldParams:
         return replace(self, **values)
+
+
+def tilt_law(loss_75deg: float, loss_90deg: float) -> tuple[float, float]:
+    """``(cos a0, k)`` of the tilt capture ``1 - k max(0, cos a0 - cos a)`` through the two losses (a: tilt angle).
+
+    Linear in ``cos a`` beyond the onset angle ``a0``: the inlet faces a growing share of the gas-poor half-space
+    as its axis turns away from the surface. No effect (``k = 0``) unless the loss grows from 75° to 90°.
+    """
+    k = (loss_90deg - loss_75deg) / math.cos(math.radians(75.0))
+    if k <= 0.0 or loss_90deg <= 0.0:
+        return 1.0, 0.0
+    return min(loss_90deg / k, 1.0), k
 
 
 def params_from_dict(data: dict[str, Any]) -> FieldParams:

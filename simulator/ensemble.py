@@ -42,7 +42,14 @@ from rules.margin import sm_kons
 from simulator.bodies import Cylinder, stack_cylinders
 from simulator.calibration import CALIBRATION, FieldParams
 from simulator.dynamics import register
-from simulator.fields import cap_and_intensity, evaluate_puffs, evaluate_puffs_many, puff_sums, sample_points
+from simulator.fields import (
+    cap_and_intensity,
+    evaluate_puffs,
+    evaluate_puffs_many,
+    puff_sums,
+    sample_points,
+    tilt_capture,
+)
 from simulator.fluctuation import fluctuate
 from simulator.leaks import Leak
 from simulator.passes import check_pose_sequence, default_tail_s
@@ -423,7 +430,8 @@ def _path_series(
         sub_axes = None if axes_eval is None else axes_eval[near_any]
         if lookup == "grid":
             ps, sd = sample_points(members[0][1].puffs, pts, sub_axes)  # shared: same body, cylinder and sensor
-            results = [_grid_series(m[1], ps, sd) for m in members]
+            keep = tilt_capture(members[0][1].puffs, pts, sub_axes)
+            results = [_grid_series(m[1], ps, sd, keep) for m in members]
         elif len(members) == 1:
             results = [evaluate_puffs(members[0][1].puffs, pts, sub_axes)]
         else:
@@ -440,13 +448,18 @@ def _path_series(
     return out
 
 
-def _grid_series(memo: _LeakMemo, ps_world: FloatArray, sd: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Tip concentration and intensity ``(M,)`` of one leak at world sample points ``(M, 3)`` by trilinear lookup."""
+def _grid_series(
+    memo: _LeakMemo, ps_world: FloatArray, sd: FloatArray, keep: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Tip concentration and intensity ``(M,)`` of one leak at world sample points ``(M, 3)`` by trilinear lookup.
+
+    ``keep`` ``(M,)`` the share a tilted probe keeps (:func:`simulator.fields.tilt_capture`); None: all.
+    """
     local = memo.local
     c_sum, ci_sum = _grid_for(memo.key, local).lookup((ps_world - memo.origin) @ memo.rotation)
     _enforce_grid_budget()
     c, inten = cap_and_intensity(c_sum[None], ci_sum[None], sd, np.array([[local.cap_ppm]]))
-    return c[0], inten[0]
+    return (c[0] if keep is None else c[0] * keep), inten[0]
 
 
 def ensemble_peaks(

@@ -78,7 +78,8 @@ def evaluate_puffs(
     The probe samples the capture volume ahead of its tip: the sample point is
     moved ``min(r_a, stand-off)`` along the probe axis (``probe_axes_world``
     ``(N, 3)`` unit; default: toward the local component axis, the rule-conformant
-    surface-normal orientation), never into the body. Points inside the body read 0.
+    surface-normal orientation), never into the body; a probe tilted off the
+    surface normal keeps less (:func:`tilt_capture`). Points inside the body read 0.
     Distances are measured round the local cylinder (gas does not pass through the
     pipe); the sample is capped softly at the fully captured leak.
     """
@@ -171,6 +172,24 @@ def puff_sums(puffs: Puffs, ps: FloatArray, starts: np.ndarray) -> tuple[FloatAr
     return c_out, ci_out
 
 
+def tilt_capture(puffs: Puffs, pts: FloatArray, probe_axes: FloatArray | None) -> FloatArray | None:
+    """Share ``(N,)`` of the reading a probe at tips ``pts`` ``(N, 3)`` with axes ``probe_axes`` keeps; None: all of it.
+
+    The aspirated inlet draws from the half-space it faces (paper Sec. res:static:angle): tilted by ``a`` off the
+    inward surface normal (toward the local component axis), the reading falls by
+    ``k max(0, cos a0 - cos a)`` (:func:`simulator.calibration.tilt_law`). The default orientation (None) is the
+    surface normal: no loss.
+    """
+    if probe_axes is None or puffs.tilt_slope <= 0.0:
+        return None
+    a = puffs.local_axis
+    rel = pts - puffs.local_point_m
+    radial = rel - (rel @ a)[:, None] * a
+    rho = np.linalg.norm(radial, axis=1)
+    cos_tilt = np.where(rho > 1e-9, -np.einsum("nj,nj->n", probe_axes, radial) / np.maximum(rho, 1e-12), 1.0)
+    return np.asarray(np.clip(1.0 - puffs.tilt_slope * np.maximum(puffs.tilt_onset_cos - cos_tilt, 0.0), 0.0, 1.0))
+
+
 def cap_and_intensity(c: FloatArray, ci: FloatArray, sd: FloatArray, cap: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Capped concentration and mean intensity from the sums ``(S, N)``; 0 where the tip is inside the body (``sd`` ``(N,)`` < 0)."""
     c = np.where(sd[None] < 0, 0.0, c)
@@ -184,7 +203,9 @@ def _evaluate_segments(
     """Concentration and intensity ``(S, N)`` of the puff segments beginning at ``starts`` ``(S,)``, each capped by its leak."""
     ps, sd = sample_points(puffs, pts, probe_axes_world)
     c, ci = puff_sums(puffs, ps, starts)
-    return cap_and_intensity(c, ci, sd, np.asarray(caps, dtype=np.float64)[:, None])
+    conc, inten = cap_and_intensity(c, ci, sd, np.asarray(caps, dtype=np.float64)[:, None])
+    keep = tilt_capture(puffs, pts, probe_axes_world)
+    return (conc if keep is None else conc * keep[None]), inten
 
 
 def _wall_layer_exponent(ps: FloatArray, radial: FloatArray, rho: FloatArray, puffs: Puffs, k: np.ndarray) -> FloatArray:

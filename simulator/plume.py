@@ -20,6 +20,9 @@ so the model is kinematic and calibrated rather than derived:
    ``r_a = sqrt(Q / (4 π u_c))`` in quadrature (mass conserved: wider and lower,
    the detectable field of a high-flow probe), and caps the sample at the
    fully captured leak, ``q / Q``.
+5. The inlet draws from the half-space it faces: a probe whose axis is tilted
+   more than ``a0`` (≈ 64°) off the inward surface normal reads less, by
+   ``k (cos a0 - cos a)`` (paper Sec. res:static:angle: ≈ 10 % at 75°, 25 % at 90°).
 
 Everything here is per leak and done once; evaluating the field is in :mod:`simulator.fields`.
 """
@@ -34,7 +37,7 @@ from scipy.special import erf as _erf
 
 from rules.froude import froude_number_from_velocity
 from simulator.bodies import Cylinder, stack_cylinders
-from simulator.calibration import FieldParams
+from simulator.calibration import FieldParams, tilt_law
 from simulator.leaks import Leak, orifice_area_m2, orifice_length_m
 from simulator.sensor import SensorProfile
 from sniffpath.conventions import UP_WORLD, FloatArray, any_perpendicular, m3_s_from_mln_min
@@ -80,6 +83,10 @@ class Puffs:
     """How far ahead of the tip, along the probe axis, the probe samples; None: ``capture_radius_m``."""
     sigma_azimuth_m: FloatArray | None = None
     """(P,) width round the local cylinder (arc) of wall-attached puffs, incl. aspiration; None: ``sigma_m``."""
+    tilt_onset_cos: float = 1.0
+    """Tilt capture (:func:`simulator.calibration.tilt_law`): cos of the tilt angle beyond which the reading falls."""
+    tilt_slope: float = 0.0
+    """Tilt capture: loss per unit of ``cos a0 - cos a``; 0: the probe's orientation does not change the capture."""
 
     @property
     def reach_m(self) -> float:
@@ -302,7 +309,8 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     inten = np.where(att, params.intensity_attached, params.intensity_free)
     q_sample = float(m3_s_from_mln_min(sensor.aspirated_flow_sccm))
     cap = 1e6 * q_h2_m3_s / q_sample if q_sample > 0 else math.inf
+    tilt_cos, tilt_k = tilt_law(params.tilt_loss_75deg, params.tilt_loss_90deg)
     return Puffs(
         c, sig_eff, amp_ppm, inten, cap, lp, la, lr, r_a, leak.position_world_m.copy(), body_s, body_e, body_r,
-        sig_n_eff, att, params.sample_offset_fraction * r_a, sig_az_eff,
+        sig_n_eff, att, params.sample_offset_fraction * r_a, sig_az_eff, tilt_cos, tilt_k,
     )  # fmt: skip

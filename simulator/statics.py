@@ -131,6 +131,20 @@ def ms_slit_standoff_m(params: FieldParams = CALIBRATION) -> float:
     return float(hs[np.flatnonzero(hit)[-1]]) if hit.any() else 0.0
 
 
+def tilt_ratio(angle_deg: float, params: FieldParams = CALIBRATION) -> float:
+    """XXS-H2 reading with the probe tilted ``angle_deg`` about its tip, over the surface-normal reading.
+
+    Paper Sec. res:static:angle: the probe centred above the leak (here 5 mm above the upward 20 mln/min hole on
+    the horizontal pipe) and rotated about its tip, across the pipe.
+    """
+    f = _field(horizontal_pipe_leak("hole", 0.0), XXS_H2, params)
+    tip = np.array([[0.0, 0.0, R + 0.005]])
+    th = math.radians(angle_deg)
+    tilted = np.array([[0.0, math.sin(th), -math.cos(th)]])
+    ref = float(f.concentration_with_axes(tip, np.array([[0.0, 0.0, -1.0]]))[0])
+    return float(f.concentration_with_axes(tip, tilted)[0]) / ref if ref > 0 else 0.0
+
+
 @dataclass(frozen=True)
 class Statement:
     """One static statement: its key, the paper's words, the model's value and whether it holds."""
@@ -202,6 +216,27 @@ STATEMENTS: Final[tuple[Statement, ...]] = (
         ">= 100 ppm within 2 cm for every outflow direction",
         fitting_min_high_ppm,
         lambda v: v >= THRESHOLD_PPM,
+    ),
+    Statement(
+        "tilt_60deg_ratio",
+        "probe centred above the leak and rotated about its tip: essentially constant up to 50 to 60 degrees",
+        ">= 0.95 of the surface-normal reading",
+        lambda p: tilt_ratio(60.0, p),
+        lambda v: v >= 0.95,
+    ),
+    Statement(
+        "tilt_75deg_ratio",
+        "... a reduction appeared only beyond about 75 degrees (roughly 10 percent at 75 degrees",
+        "0.85-0.95 of the surface-normal reading",
+        lambda p: tilt_ratio(75.0, p),
+        lambda v: 0.85 <= v <= 0.95,
+    ),
+    Statement(
+        "tilt_90deg_ratio",
+        "... up to 25 percent at 90 degrees)",
+        "0.70-0.80 of the surface-normal reading",
+        lambda p: tilt_ratio(90.0, p),
+        lambda v: 0.70 <= v <= 0.80,
     ),
     Statement(
         "ms_slit_standoff_m",

@@ -88,6 +88,24 @@ def test_aspiration_widens_the_detectable_field() -> None:
     assert np.all(xxs.puffs.sigma_m > ms.puffs.sigma_m)
 
 
+def test_a_tilted_probe_keeps_less_of_the_reading() -> None:
+    """Tilt capture (paper Sec. res:static:angle): none up to ~60°, ~10 % less at 75°, ~25 % at 90°, more beyond."""
+    f = AnalyticLeakField(Leak(TUBE_RADIUS_M * Z, Z, "hole", 20.0, pipe_body(X), X), XXS_H2)
+    tip = np.array([[0.0, 0.0, TUBE_RADIUS_M + 0.005]])
+
+    def ratio(deg: float) -> float:
+        th = math.radians(deg)
+        axes = np.array([[0.0, math.sin(th), -math.cos(th)]])
+        return float(f.concentration_with_axes(tip, axes)[0] / f.concentration_with_axes(tip, -Z[None])[0])
+
+    assert ratio(45.0) == pytest.approx(1.0, abs=0.02)
+    assert ratio(75.0) == pytest.approx(0.90, abs=0.03)
+    assert ratio(90.0) == pytest.approx(0.75, abs=0.03)
+    assert ratio(150.0) < ratio(90.0)
+    # The default orientation is the surface normal: no loss.
+    assert f.concentration(tip)[0] == pytest.approx(f.concentration_with_axes(tip, -Z[None])[0], rel=0.02)
+
+
 def test_gap_leak_of_a_fitting_and_superposition() -> None:
     body = union_body(X)
     a = Leak(-22.6e-3 * X, -Z, "gap", 14.0, body, X, radius_m=3.4e-3)

@@ -14,17 +14,8 @@ from simulator.leaks import Leak
 from simulator.paper_cases import PAPER_10_MM_S, TUBE_RADIUS_M, X, Z, pipe_body, run_case
 from simulator.sensor import ASM_310
 
-# Known gap: the bounded least-squares fit (simulator/calibrate.py) leaves these rows outside the paper's
-# scatter (see docs/physics.md 'Known gaps'); strict xfail so the test turns red once the model reaches them.
-NOT_YET_WITHIN_SCATTER = {
-    ("horizontal_pipe", "straight", "horizontal"),
-}
-MODEL_GAP = pytest.mark.xfail(strict=True, reason="known model gap, see docs/physics.md 'Known gaps'")
 
-
-@pytest.mark.parametrize(
-    "key", [pytest.param(k, marks=MODEL_GAP) if k in NOT_YET_WITHIN_SCATTER else k for k in sorted(PAPER_10_MM_S)]
-)
+@pytest.mark.parametrize("key", sorted(PAPER_10_MM_S))
 def test_10_mm_s_rows_within_the_reported_scatter(key: tuple[str, str, str]) -> None:
     mean_p, sigma_p = PAPER_10_MM_S[key]
     r = run_case(*key, 10.0)
@@ -67,6 +58,23 @@ def test_horizontal_pipe_vertical_probe_detects_every_direction_at_30() -> None:
     """Paper Sec. res:dynamic:orientation: the vertical probe detected every combination above 100 ppm."""
     r = run_case("horizontal_pipe", "straight", "vertical", 30.0, repetitions=30)
     assert r.detection_rate == 1.0
+
+
+def test_horizontal_probe_reads_less_than_the_vertical_probe_on_the_zenith() -> None:
+    """Tilt capture (Sec. res:static:angle): a probe parallel to the pipe's surface draws partly from the gas-poor
+    half-space, so the horizontal probe's 10 mm/s row reads ~25 % less than the vertical probe's (paper: 198 vs 260)."""
+    horizontal = run_case("horizontal_pipe", "straight", "horizontal", 10.0)
+    vertical = run_case("horizontal_pipe", "straight", "vertical", 10.0)
+    assert 0.65 < horizontal.mean_peak_ppm / vertical.mean_peak_ppm < 0.85
+
+
+def test_horizontal_probe_is_less_reliable_than_the_vertical_probe_at_30() -> None:
+    """Paper Sec. res:dynamic:orientation: the horizontal probe was reliable only at 10 mm/s, the vertical one detected
+    every combination; a qualitative statement (no 30 mm/s value is used), checked after the fit."""
+    horizontal = run_case("horizontal_pipe", "straight", "horizontal", 30.0)
+    vertical = run_case("horizontal_pipe", "straight", "vertical", 30.0)
+    assert horizontal.sm_kons < vertical.sm_kons
+    assert horizontal.detection_rate < vertical.detection_rate
 
 
 @pytest.mark.parametrize("outflow", [0, 1, 2])

@@ -77,6 +77,7 @@ def test_ensemble_shapes_seeds_and_reach() -> None:
         ("vertical_pipe", "straight", "axial"),
         ("vertical_pipe", "plunging", "axial"),
         ("horizontal_pipe", "straight", "vertical"),
+        ("horizontal_pipe", "straight", "horizontal"),
         ("horizontal_fitting", "plunging", "vertical"),
         ("vertical_fitting", "straight", "axial"),
     ],
