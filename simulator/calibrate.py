@@ -71,6 +71,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "sample_offset_fraction": (0.05, 4.0),
     "wrap_m": (1e-4, 0.05),
     "wrap_length_m": (0.002, 0.08),
+    "lazy_cloud": (1.0, 300.0),
 }
 FITTED = tuple(BOUNDS)
 FIXED: dict[str, float] = {"tilt_loss_75deg": 0.10, "tilt_loss_90deg": 0.25}
@@ -95,6 +96,7 @@ START: dict[str, float] = {
     "sample_offset_fraction": 0.375756,
     "wrap_m": 0.0365967,
     "wrap_length_m": 0.0346485,
+    "lazy_cloud": 30.0,
 }
 """Fixed start of the fit. How it was reached: from the previous calibration (before the wrap and the
 mass-conserving azimuthal normalisation) the wrap was added (2 cm round the pipe at the orifice, decaying over 1 cm)
@@ -106,7 +108,8 @@ there reached cost 24.6 (90 evaluations) with the wrap applied round every pipe.
 wrap is now level-only (scaled by |axis . up|: it does not run down round a horizontal pipe), and the file comes
 from ``--powell`` from here; a rerun reproduces it. (A run that also moved the capture velocity, the spread and the
 layer width, with the slit spreads as band residuals, reached cost 19.0 but left the slit spreads where they were
-and moved the fitting's loop row out of the paper's scatter; not kept.)"""
+and moved the fitting's loop row out of the paper's scatter; not kept.) The lazy source cloud's ``lazy_cloud``
+starts at 30, from a scan of the slit spreads and the 10 mm/s rows (1, 10, 30, 100, 300) with the rest here."""
 POWELL = (
     "sample_offset_fraction",
     "rise_speed_m_s",
@@ -117,6 +120,7 @@ POWELL = (
     "sigma0_m",
     "intensity_free",
     "intensity_attached",
+    "lazy_cloud",
 )
 """Parameters the derivative-free refinement (``--powell``) moves; the rest stay at :data:`START`."""
 REPETITIONS = 40
@@ -142,6 +146,8 @@ WHAT = {
     "sample_offset_fraction": "the probe samples this many capture radii ahead of its tip along its axis",
     "wrap_m": "the wrap: extra width round the pipe of the wall-attached gas at the orifice (decays with wrap_length_m)",
     "wrap_length_m": "plume path over which the wrap decays",
+    "lazy_cloud": "lazy source cloud: dilution of the wall-attached outflow at the orifice (its thickness across the wall "
+    "grows with the flux: sigma^2 += lazy_cloud Q_b / (2 pi w))",
     "clearance_factor": "the plume centre keeps this many normal widths off a surface",
     "tilt_loss_75deg": "tilt capture: share of the reading lost with the probe axis 75 deg off the inward surface normal",
     "tilt_loss_90deg": "tilt capture: share of the reading lost with the probe axis 90 deg off the inward surface normal",

@@ -61,6 +61,12 @@ class FieldParams:
     spreads round the component before it rises; 0: the attached gas is as wide round the pipe as along it."""
     wrap_length_m: float = 0.01
     """Plume path over which the wrap decays (the rising layer narrows to its own spread)."""
+    lazy_cloud: float = 0.0
+    """The lazy source cloud: across the wall, the wall-attached (momentum-free) source cloud is
+    ``sqrt(sigma_t^2 + lazy_cloud Q_b / (2 pi w))`` wide (``Q_b`` the branch's forming-gas volume flux, ``w`` the
+    rise speed) before it collapses to the wall layer: the outflow, diluted ``lazy_cloud``-fold by the air it
+    entrains at the orifice, must leave through a cloud rising at ``w``, so the cloud thickens with the flux.
+    0: its width does not depend on the rate."""
     tilt_loss_75deg: float = 0.0
     """Tilt-dependent capture: the share of the reading lost when the probe axis is 75° off the inward surface
     normal (the aspirated inlet draws from the half-space it faces); with ``tilt_loss_90deg`` it sets the law

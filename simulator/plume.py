@@ -224,6 +224,10 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     shares = np.array(br_share, dtype=np.float64)
     sig_start = np.array(br_sig, dtype=np.float64)
     bias = np.array(br_bias, dtype=np.float64)
+    # The lazy source cloud: the momentum-free (wall) outflow, diluted by the air it entrains at the orifice, leaves
+    # through a cloud rising at w, so the cloud is thicker across the wall the larger its flux.
+    q_branch = float(m3_s_from_mln_min(leak.rate_mln_min)) * shares
+    lazy2 = np.where(np.array(br_wall), params.lazy_cloud * q_branch / (2 * math.pi * params.rise_speed_m_s), 0.0)
     l_b = np.where(np.array(br_wall), 1e-4, l_jet)  # wall branches carry no jet momentum
     u_b = np.where(np.array(br_wall), 0.0, u_exit)
     nb = len(x)
@@ -235,10 +239,12 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     def normal_width(s: FloatArray) -> FloatArray:
         # Wall layer: the source cloud collapses over wall_layer_length_m to a layer of
         # constant thickness (a buoyant wall plume thins as it accelerates), while it
-        # keeps spreading along the wall (sigma_t), round the pipe and up it.
+        # keeps spreading along the wall (sigma_t), round the pipe and up it. Across the wall the source cloud
+        # of a wall branch is thickened by its own (diluted) volume flux: the lazy source cloud.
         sig_t = sig_start + params.spread * s
         lay = np.minimum(params.wall_layer_m + params.wall_layer_spread * s, sig_t)  # the layer entrains and thickens
-        return np.asarray(lay + (sig_t - lay) * np.exp(-s / params.wall_layer_length_m), dtype=np.float64)
+        cloud = np.sqrt(sig_t**2 + lazy2)
+        return np.asarray(lay + (cloud - lay) * np.exp(-s / params.wall_layer_length_m), dtype=np.float64)
 
     centres, sigmas, sigmas_n, volumes, attached, path_s = [], [], [], [], [], []
     s = np.zeros(nb)

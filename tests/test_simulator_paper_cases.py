@@ -22,13 +22,11 @@ def test_10_mm_s_rows_within_the_reported_scatter(key: tuple[str, str, str]) -> 
     assert abs(r.mean_peak_ppm - mean_p) <= sigma_p, (key, r.mean_peak_ppm, mean_p, sigma_p)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="model gap: at 30 mm/s the far-side straight scan is predicted at the threshold (SM_kons ~1.0, ~95 % of "
-    "passes detect), not below it; see docs/physics.md 'Known gaps'",
-)
 def test_vertical_pipe_straight_fails_at_30() -> None:
-    """Paper Sec. res:dynamic:vertical: at 30 mm/s and 20 mln/min the straight scan fails."""
+    """Paper Sec. res:dynamic:vertical: at 30 mm/s and 20 mln/min the straight scan fails.
+
+    Met marginally (SM_kons ~0.98; 0.91-1.00 over other seeds): see docs/physics.md 'Known gaps' (a).
+    """
     fast = run_case("vertical_pipe", "straight", "axial", 30.0)
     assert fast.sm_kons < 1.0
 
@@ -51,7 +49,7 @@ def test_vertical_pipe_straight_loses_margin_with_speed() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="model gap: at 30 mm/s the zenith pass reads 103-126 ppm per direction (downward hole lowest), so some "
+    reason="model gap: at 30 mm/s the zenith pass reads 94-119 ppm per direction (downward hole lowest), so some "
     "passes fall below 100 (they all detect at 10 mm/s); see docs/physics.md 'Known gaps'",
 )
 def test_horizontal_pipe_vertical_probe_detects_every_direction_at_30() -> None:

@@ -8,8 +8,7 @@ from simulator.calibration import CALIBRATION
 from simulator.statics import STATEMENTS, Statement
 
 NOT_MET = {
-    "vertical_hole_100_region_height_m": "the 100 mln/min jet's above-threshold region on its side is ~2.4 cm high, not < 2 cm",
-    "slit_100_radial_spread_m": "the 100 mln/min slit's detectable field reaches ~1.65 cm out, not 2.5-3 cm (docs/physics.md)",
+    "vertical_hole_100_region_height_m": "the 100 mln/min jet's above-threshold region on its side is ~2.45 cm high, not < 2 cm",
     "ms_slit_standoff_m": "the isotropic source cloud cannot confine the mass spectrometer's field to 0.25 cm (docs/physics.md)",
 }
 
