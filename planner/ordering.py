@@ -330,26 +330,33 @@ def _segment_insertion(t: _Tour, i: int, near: list[list[int]], start_near: list
     near_a = start_near if i == 0 else near[t.order[i - 1] + (0 if t.rev[i - 1] else n)]
     near_b = near[t.order[i] + (n if t.rev[i] else 0)]
     # A and B are joined by an edge, so each one's neighbours serve for the other too.
-    both = list(dict.fromkeys(near_a + near_b))
-    for c in both:
-        pc, c_entry = t.role(c)
-        for d in both:
-            pd, d_entry = t.role(d)
-            if c_entry and not d_entry and pd >= pc:
-                q, r, flip = pc, pd, False  # A -> entry(q) ... exit(r) -> B
-            elif not c_entry and d_entry and pc >= pd:
-                q, r, flip = pd, pc, True  # A -> exit(r) ... entry(q) -> B
-            else:
+    # A segment runs from an entry (its tour neighbour before it is P) to an exit (N after it):
+    # per candidate its position, that outside neighbour, the edge to it, and its distances to A and B.
+    starts: list[tuple[int, tuple[float, ...], float, float, float]] = []
+    ends: list[tuple[int, tuple[float, ...] | None, float, float, float]] = []
+    seen: list[tuple[bool, int]] = []  # (is an entry, index in starts or ends), in candidate order
+    for cand in dict.fromkeys(near_a + near_b):
+        p, is_entry = t.role(cand)
+        pt = t.pts[cand]
+        if is_entry:
+            before = t.exit(p - 1)
+            seen.append((True, len(starts)))
+            starts.append((p, before, math.dist(before, pt), math.dist(A, pt), math.dist(pt, B)))
+        else:
+            after = t.entry(p + 1) if p + 1 < n else None
+            seen.append((False, len(ends)))
+            ends.append((p, after, math.dist(pt, after) if after else 0.0, math.dist(A, pt), math.dist(pt, B)))
+    for is_entry, k in seen:
+        # From an entry: A -> entry(q) ... exit(r) -> B; from an exit, the segment reversed.
+        for other in range(len(ends) if is_entry else len(starts)):
+            q, P, link_q, a_q, q_b = starts[k if is_entry else other]
+            r, N, link_r, a_r, r_b = ends[other if is_entry else k]
+            if r < q or not (i < q or i > r + 1):
                 continue
-            if not (i < q or i > r + 1):
-                continue
-            P = t.exit(q - 1)
-            N = t.entry(r + 1) if r + 1 < n else None
-            removed = math.dist(P, t.entry(q)) + (math.dist(t.exit(r), N) if N is not None else 0.0) + dab
-            first, last = (t.exit(r), t.entry(q)) if flip else (t.entry(q), t.exit(r))
-            added = (math.dist(P, N) if N is not None else 0.0) + math.dist(A, first) + math.dist(last, B)
+            removed = link_q + link_r + dab
+            added = (math.dist(P, N) if N else 0.0) + (a_q + r_b if is_entry else a_r + q_b)
             if added - removed < -_EPS:
-                t.move_block(q, r - q + 1, i - 1, flip)
+                t.move_block(q, r - q + 1, i - 1, not is_entry)
                 return min(q, i - 1), max(r + 1, i)
     return None
 
