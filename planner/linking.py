@@ -64,6 +64,25 @@ class _Costs:
             total += c
         return total
 
+    def prefixes(self, here: tuple[float, ...], seq: list[int]) -> tuple[list[float], list[tuple[float, ...]]]:
+        """Cost of ``seq[:i]`` and the point it ends at, for i = 0..len(seq)."""
+        totals, points, total = [0.0], [here], 0.0
+        for i in seq:
+            c, _, here = self.entry(here, i)
+            total += c
+            totals.append(total)
+            points.append(here)
+        return totals, points
+
+    def cheaper(self, total: float, here: tuple[float, ...], rest: list[int], bound: float) -> float | None:
+        """``total`` plus the cost of ``rest`` from ``here`` if that is below ``bound``, else None (given up early)."""
+        for i in rest:
+            c, _, here = self.entry(here, i)
+            total += c
+            if total >= bound:
+                return None
+        return total
+
     def oriented(self, here: tuple[float, ...], seq: list[int]) -> list[PathSegment]:
         out = []
         for i in seq:
@@ -94,14 +113,18 @@ def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[Pat
     improved = True
     while improved:
         improved = False
+        # A swap at i keeps seq[:i], so a trial is costed from there, and given up once it
+        # reaches the best cost (costs only add up): the same swaps, far fewer lookups.
+        totals, points = costs.prefixes(start, seq)
         for i in range(len(seq)):
             for j in range(i + 1, len(seq)):
                 trial = seq[:]
                 trial[i], trial[j] = trial[j], trial[i]
-                cost = costs.sequence(start, trial)
-                if cost < best_cost - 1e-12:
+                cost = costs.cheaper(totals[i], points[i], trial[i:], best_cost - 1e-12)
+                if cost is not None:
                     seq, best_cost = trial, cost
                     improved = True
+                    totals, points = costs.prefixes(start, seq)
     return costs.oriented(start, seq)
 
 
@@ -130,6 +153,12 @@ class Transit:
         return polyline_length_m(self.positions_m)
 
 
+STRIDES = (16, 4, 1)
+"""Moves are checked at every 16th sample first, then every 4th, then the rest: most detours
+tried in turn are blocked and fail early, and only the moves still clear get the samples in
+between. The same answer as checking every sample, for about half the work on a large plant."""
+
+
 def straight_moves_clear(
     a: FloatArray,
     da: FloatArray,
@@ -140,15 +169,20 @@ def straight_moves_clear(
     step_m: float,
     skip_start: bool = False,
     skip_end: bool | np.ndarray = False,
+    group: np.ndarray | None = None,
 ) -> np.ndarray:
     """For M straight moves (all ``(M, 3)``): whether the rod stays clear along each, in one batched query.
 
     ``skip_start`` / ``skip_end`` (a bool or ``(M,)``) leave out a move's first / last
     pose, for callers that know it is clear (a checked pose, or the end of a checked leg).
+    ``group`` ``(M,)`` (ints in ``0..M-1``) joins moves that stand or fall together (the
+    legs of one route): once one of them is blocked the others are not checked further,
+    and every move of the group is reported blocked.
     """
     m = len(a)
     if m == 0:
         return np.zeros(0, dtype=bool)
+    groups = np.arange(m) if group is None else np.asarray(group, dtype=np.int64)
     n = np.maximum(2, np.ceil(np.linalg.norm(b - a, axis=1) / step_m).astype(np.int64) + 1)
     move = np.repeat(np.arange(m), n)
     k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
@@ -157,15 +191,23 @@ def straight_moves_clear(
         keep &= k > 0
     keep &= ~(np.broadcast_to(skip_end, (m,))[move] & (k == n[move] - 1))
     move, k = move[keep], k[keep]
-    s = (k / (n[move] - 1))[:, None]
-    p = a[move] + s * (b[move] - a[move])
-    d = (1 - s) * da[move] + s * db[move]
-    norm = np.linalg.norm(d, axis=1, keepdims=True)
-    d = np.where(norm > 1e-6, d / np.where(norm > 1e-6, norm, 1.0), da[move])
-    hit = obstacles.rod_collides(p, -d, probe)
-    blocked = np.zeros(m, dtype=bool)
-    blocked[move[hit]] = True
-    return ~blocked
+    last = k == n[move] - 1
+    blocked = np.zeros(m, dtype=bool)  # per group
+    done = np.zeros(len(k), dtype=bool)
+    for stride in STRIDES:
+        phase = ((k % stride == 0) | last) & ~done
+        done |= phase
+        rows = np.flatnonzero(phase & ~blocked[groups[move]])
+        if len(rows) == 0:
+            continue
+        mv = move[rows]
+        s = (k[rows] / (n[mv] - 1))[:, None]
+        p = a[mv] + s * (b[mv] - a[mv])
+        d = (1 - s) * da[mv] + s * db[mv]
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        d = np.where(norm > 1e-6, d / np.where(norm > 1e-6, norm, 1.0), da[mv])
+        blocked[groups[mv[obstacles.rod_collides(p, -d, probe)]]] = True
+    return ~blocked[groups]
 
 
 def _routes_clear(pos: FloatArray, ptg: FloatArray, obstacles: ObstacleIndex, probe: ProbeBody, step_m: float) -> np.ndarray:
@@ -179,7 +221,8 @@ def _routes_clear(pos: FloatArray, ptg: FloatArray, obstacles: ObstacleIndex, pr
     a, b = pos[:, :-1].reshape(-1, 3), pos[:, 1:].reshape(-1, 3)
     da, db = ptg[:, :-1].reshape(-1, 3), ptg[:, 1:].reshape(-1, 3)
     last_leg = np.tile(np.arange(k - 1) == k - 2, p)
-    ok = straight_moves_clear(a, da, b, db, obstacles, probe, step_m, skip_start=True, skip_end=last_leg)
+    route = np.repeat(np.arange(p), k - 1)
+    ok = straight_moves_clear(a, da, b, db, obstacles, probe, step_m, skip_start=True, skip_end=last_leg, group=route)
     return np.asarray(ok.reshape(p, k - 1).all(axis=1))
 
 

@@ -128,3 +128,36 @@ def test_a_transit_past_a_tube_beside_the_handle_lifts_over_it() -> None:
             0.0005,
         )
         assert ok.all(), f"leg {k} of the lift collides"
+
+
+def test_straight_moves_clear_matches_checking_every_sample_and_fails_routes_as_a_whole() -> None:
+    """The coarse-to-fine sample order of straight_moves_clear changes nothing but the work done.
+
+    Reference: every sample of every move checked on its own. A group (a route's legs)
+    is clear only if all its legs are.
+    """
+    rng = np.random.default_rng(7)
+    tubes = [
+        Cylinder(rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3), float(rng.uniform(0.004, 0.015)))
+        for _ in range(25)
+    ]
+    index = ObstacleIndex({"clutter": tubes})
+    probe = ProbeBody()
+    m, step = 400, 0.005
+    a, b = rng.uniform(-0.25, 0.25, (m, 3)), rng.uniform(-0.25, 0.25, (m, 3))
+    da = rng.normal(size=(m, 3))
+    da /= np.linalg.norm(da, axis=1, keepdims=True)
+    db = rng.normal(size=(m, 3))
+    db /= np.linalg.norm(db, axis=1, keepdims=True)
+    expected = np.empty(m, dtype=bool)
+    for i in range(m):
+        n = max(2, int(np.ceil(np.linalg.norm(b[i] - a[i]) / step)) + 1)
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        d = (1 - s) * da[i] + s * db[i]
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        expected[i] = not index.rod_collides(a[i] + s * (b[i] - a[i]), -d, probe).any()
+    assert 0.2 < expected.mean() < 0.8  # the scene blocks some moves and not others
+    assert np.array_equal(straight_moves_clear(a, da, b, db, index, probe, step), expected)
+    route = np.arange(m) // 2  # pairs of moves as two-leg routes
+    by_route = straight_moves_clear(a, da, b, db, index, probe, step, group=route)
+    assert np.array_equal(by_route, np.repeat(expected.reshape(-1, 2).all(axis=1), 2))
