@@ -90,6 +90,24 @@ class ProbeBody:
             far_radius = max(far_radius, float(np.sqrt(worst)))
         return np.r_[near, far], np.r_[np.full(len(near), r * np.sqrt(2.0)), np.full(len(far), far_radius)]
 
+    RIM_POINTS = 8
+    """Points on the rim of the flat end face checked by the exact test (:func:`tip_rim_points`)."""
+
+    def broad_overlaps(self) -> np.ndarray:
+        """Boolean ``(B, S + RIM_POINTS)``: broad sphere j, grown by the clearance, meets exact point i's, grown likewise.
+
+        Columns are the exact spheres of :meth:`sample_offsets_m`, then the rim points.
+        Exact point i's grown ball lies in the union of the grown broad balls (the chain
+        covers it), hence in the union of those it meets: when all of them are clear, i
+        is too and need not be measured.
+        """
+        b_off, b_rad = self.broad_chain_m()
+        e_off = np.r_[self.sample_offsets_m(), np.zeros(self.RIM_POINTS)]
+        e_rad = np.r_[self.sample_radii_m(), np.zeros(self.RIM_POINTS)]
+        radial = np.r_[np.zeros(len(e_off) - self.RIM_POINTS), np.full(self.RIM_POINTS, self.radius_m)]
+        dist = np.hypot(b_off[:, None] - e_off[None, :], radial[None, :])
+        return np.asarray(dist < b_rad[:, None] + e_rad[None, :] + 2 * self.clearance_m + 1e-9)
+
 
 def rod_samples(tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
     """Sphere centres ``(P, S, 3)`` of the rod at P poses."""
@@ -231,8 +249,13 @@ class ObstacleIndex:
         slot[rows] = self.voxel_table[found[rows], local[rows]]
         return slot
 
-    BLOCK = 262_144
-    """Points per block: big arrays are cut so temporaries stay small, and blocks run on two threads."""
+    BLOCK = 32_768
+    """Points per block: big arrays are cut so temporaries stay small, and blocks run on two threads.
+
+    Small enough that a block's temporaries (a few MB) are reused from the heap: arrays
+    of tens of MB are mapped fresh from the kernel on every call, and the page faults
+    cost more than the distances (measured: 262,144 points per block took 1.4x the time).
+    """
 
     def clearance_m(self, points_m: FloatArray, limit_m: float | None = None) -> FloatArray:
         """Distance ``(N,)`` from each point to the nearest solid or mounting plane, capped at ``limit_m`` (<= PAD_M).
@@ -266,8 +289,8 @@ class ObstacleIndex:
         out[rows] = np.minimum(out[rows], best)
         return out
 
-    POSE_BLOCK = 8_192
-    """Poses per block in rod queries: each block's sphere centres are built and measured while they are in cache."""
+    POSE_BLOCK = 2_048
+    """Poses per block in rod queries: each block's sphere centres are built and measured while they are in cache (see BLOCK)."""
 
     def _chain_gap_m(
         self, tips: FloatArray, dirs: FloatArray, offsets: FloatArray, radii: FloatArray, rim_of: ProbeBody | None
@@ -282,7 +305,7 @@ class ObstacleIndex:
             )
             if rim_of is None:
                 return gap
-            rim = tip_rim_points(t, d, rim_of)
+            rim = tip_rim_points(t, d, rim_of, rim_of.RIM_POINTS)
             return np.minimum(gap, self._clearance_block(rim.reshape(-1, 3), None).reshape(len(t), -1).min(axis=1))
 
         return _in_blocks(len(tips), self.POSE_BLOCK, block)
@@ -303,20 +326,48 @@ class ObstacleIndex:
         """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane.
 
         The same answer as ``rod_clearance_m(...) < probe.clearance_m``, found in two
-        phases: most poses (transits, or the handle far from everything) are cleared by
-        the sparser covering chain of :meth:`ProbeBody.broad_chain_m` (14 points
-        against the exact 33 for the default probe); only the rest get the exact check.
+        phases: the sparser covering chain of :meth:`ProbeBody.broad_chain_m` (14 spheres
+        against the exact 33 and 8 rim points for the default probe) clears most poses
+        (transits, or the handle far from everything) and most of the rod of the rest;
+        the exact points are measured only where a broad sphere that meets them is not
+        clear (:meth:`ProbeBody.broad_overlaps`), usually the few near the tip.
         """
         tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
         dirs = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
         offsets, radii = probe.broad_chain_m()
         if radii.max(initial=0.0) + probe.clearance_m > self.PAD_M:
             return self.rod_clearance_m(tips, dirs, probe) < probe.clearance_m  # broad spheres beyond exact range
-        unsure = np.flatnonzero(self._chain_gap_m(tips, dirs, offsets, radii, None) < probe.clearance_m)
+        unsure_sphere = self._sphere_gaps_m(tips, dirs, offsets, radii) < probe.clearance_m
+        unsure = np.flatnonzero(unsure_sphere.any(axis=1))
         out = np.zeros(len(tips), dtype=bool)
-        if len(unsure):
-            out[unsure] = self.rod_clearance_m(tips[unsure], dirs[unsure], probe) < probe.clearance_m
+        if len(unsure) == 0:
+            return out
+        need = (unsure_sphere[unsure].astype(np.uint8) @ probe.broad_overlaps().astype(np.uint8)) > 0
+        rows, cols = np.nonzero(need)  # sorted by pose
+        t, d = tips[unsure], dirs[unsure]
+        e_off, e_rad = probe.sample_offsets_m(), probe.sample_radii_m()
+        n_sph = len(e_off)
+        on_rod = cols < n_sph
+        pts = np.empty((len(rows), 3))
+        r_rod, c_rod = rows[on_rod], cols[on_rod]
+        pts[on_rod] = t[r_rod] + e_off[c_rod, None] * d[r_rod]
+        rim_rows = np.flatnonzero(need[:, n_sph:].any(axis=1))
+        rim = np.zeros((len(t), probe.RIM_POINTS, 3))
+        rim[rim_rows] = tip_rim_points(t[rim_rows], d[rim_rows], probe, probe.RIM_POINTS)
+        pts[~on_rod] = rim[rows[~on_rod], cols[~on_rod] - n_sph]
+        gap = self.clearance_m(pts) - np.where(on_rod, e_rad[np.minimum(cols, n_sph - 1)], 0.0)
+        out[unsure[np.unique(rows[gap < probe.clearance_m])]] = True
         return out
+
+    def _sphere_gaps_m(self, tips: FloatArray, dirs: FloatArray, offsets: FloatArray, radii: FloatArray) -> FloatArray:
+        """Gap ``(P, S)`` of each sphere of a chain (``offsets``/``radii`` ``(S,)``) at P poses."""
+
+        def block(i: int) -> FloatArray:
+            t, d = tips[i : i + self.POSE_BLOCK], dirs[i : i + self.POSE_BLOCK]
+            centres = t[:, None, :] + offsets[None, :, None] * d[:, None, :]
+            return self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]
+
+        return _in_blocks(len(tips), self.POSE_BLOCK, block)
 
 
 def _in_blocks(n: int, size: int, block: Callable[[int], FloatArray]) -> FloatArray:
