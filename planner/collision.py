@@ -183,16 +183,23 @@ class ObstacleIndex:
         self.dims = i_hi.max(axis=0) + 2
         spans = i_hi - i_lo + 1
         counts = spans.prod(axis=1)
-        chunk = np.repeat(np.arange(len(parent)), counts)
-        # Enumerate each chunk's voxel box without a Python loop over chunks.
-        local = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-        sy, sz = spans[chunk, 1], spans[chunk, 2]
-        ix = i_lo[chunk, 0] + local // (sy * sz)
-        iy = i_lo[chunk, 1] + (local // sz) % sy
-        iz = i_lo[chunk, 2] + local % sz
-        keys = (ix * self.dims[1] + iy) * self.dims[2] + iz
         n_cyl = len(self.radii)
-        pairs = np.sort(keys * n_cyl + parent[chunk])  # one 1-D sort instead of a 2-D unique
+        # Each chunk's voxel box enumerated without a Python loop over chunks, in batches of
+        # about BUILD_BATCH voxels so the temporaries are reused rather than mapped fresh.
+        pairs = np.empty(int(counts.sum()), dtype=np.int64)  # voxel key * n_cyl + cylinder
+        stops = np.cumsum(counts)
+        cuts = np.unique(np.r_[0, np.searchsorted(stops, np.arange(self.BUILD_BATCH, stops[-1], self.BUILD_BATCH)), len(counts)])
+        for c0, c1 in zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True):
+            cnt = counts[c0:c1]
+            chunk = np.repeat(np.arange(c0, c1), cnt)
+            local = np.arange(len(chunk)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            sy, sz = spans[chunk, 1], spans[chunk, 2]
+            ix = i_lo[chunk, 0] + local // (sy * sz)
+            iy = i_lo[chunk, 1] + (local // sz) % sy
+            iz = i_lo[chunk, 2] + local % sz
+            first_pair = int(stops[c0] - counts[c0])
+            pairs[first_pair : first_pair + len(chunk)] = ((ix * self.dims[1] + iy) * self.dims[2] + iz) * n_cyl + parent[chunk]
+        pairs.sort()  # one 1-D sort instead of a 2-D unique
         pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
         voxel, cyl = pairs // n_cyl, pairs % n_cyl
         first = np.flatnonzero(np.r_[True, voxel[1:] != voxel[:-1]])
@@ -200,6 +207,9 @@ class ObstacleIndex:
         self.offsets = np.r_[first, len(pairs)].astype(np.int64)
         self.cyl_ids = cyl
         self._build_tables()
+
+    BUILD_BATCH = 262_144
+    """Voxels enumerated per batch while the index is built (see ``_build_voxels``)."""
 
     BRICK = 4
     """Voxels per brick edge: a dense table of bricks, and a dense 4x4x4 table in each occupied brick.
@@ -337,37 +347,31 @@ class ObstacleIndex:
         offsets, radii = probe.broad_chain_m()
         if radii.max(initial=0.0) + probe.clearance_m > self.PAD_M:
             return self.rod_clearance_m(tips, dirs, probe) < probe.clearance_m  # broad spheres beyond exact range
-        unsure_sphere = self._sphere_gaps_m(tips, dirs, offsets, radii) < probe.clearance_m
-        unsure = np.flatnonzero(unsure_sphere.any(axis=1))
-        out = np.zeros(len(tips), dtype=bool)
-        if len(unsure) == 0:
-            return out
-        need = (unsure_sphere[unsure].astype(np.uint8) @ probe.broad_overlaps().astype(np.uint8)) > 0
-        rows, cols = np.nonzero(need)  # sorted by pose
-        t, d = tips[unsure], dirs[unsure]
+        overlaps = probe.broad_overlaps().astype(np.uint8)
         e_off, e_rad = probe.sample_offsets_m(), probe.sample_radii_m()
         n_sph = len(e_off)
-        on_rod = cols < n_sph
-        pts = np.empty((len(rows), 3))
-        r_rod, c_rod = rows[on_rod], cols[on_rod]
-        pts[on_rod] = t[r_rod] + e_off[c_rod, None] * d[r_rod]
-        rim_rows = np.flatnonzero(need[:, n_sph:].any(axis=1))
-        rim = np.zeros((len(t), probe.RIM_POINTS, 3))
-        rim[rim_rows] = tip_rim_points(t[rim_rows], d[rim_rows], probe, probe.RIM_POINTS)
-        pts[~on_rod] = rim[rows[~on_rod], cols[~on_rod] - n_sph]
-        gap = self.clearance_m(pts) - np.where(on_rod, e_rad[np.minimum(cols, n_sph - 1)], 0.0)
-        out[unsure[np.unique(rows[gap < probe.clearance_m])]] = True
-        return out
 
-    def _sphere_gaps_m(self, tips: FloatArray, dirs: FloatArray, offsets: FloatArray, radii: FloatArray) -> FloatArray:
-        """Gap ``(P, S)`` of each sphere of a chain (``offsets``/``radii`` ``(S,)``) at P poses."""
-
-        def block(i: int) -> FloatArray:
+        def block(i: int) -> np.ndarray:
             t, d = tips[i : i + self.POSE_BLOCK], dirs[i : i + self.POSE_BLOCK]
             centres = t[:, None, :] + offsets[None, :, None] * d[:, None, :]
-            return self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]
+            gap = self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]
+            unsure_sphere = gap < probe.clearance_m
+            hit = np.zeros(len(t), dtype=bool)
+            unsure = np.flatnonzero(unsure_sphere.any(axis=1))
+            if len(unsure) == 0:
+                return hit
+            rows, cols = np.nonzero((unsure_sphere[unsure].astype(np.uint8) @ overlaps) > 0)  # sorted by pose
+            tu, du = t[unsure], d[unsure]
+            on_rod = cols < n_sph
+            pts = np.empty((len(rows), 3))
+            pts[on_rod] = tu[rows[on_rod]] + e_off[cols[on_rod], None] * du[rows[on_rod]]
+            if not on_rod.all():
+                pts[~on_rod] = tip_rim_points(tu, du, probe, probe.RIM_POINTS)[rows[~on_rod], cols[~on_rod] - n_sph]
+            gap_exact = self._clearance_block(pts, None) - np.where(on_rod, e_rad[np.minimum(cols, n_sph - 1)], 0.0)
+            hit[unsure[rows[gap_exact < probe.clearance_m]]] = True
+            return hit
 
-        return _in_blocks(len(tips), self.POSE_BLOCK, block)
+        return _in_blocks(len(tips), self.POSE_BLOCK, block).astype(bool)
 
 
 def _in_blocks(n: int, size: int, block: Callable[[int], FloatArray]) -> FloatArray:

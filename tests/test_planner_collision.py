@@ -137,10 +137,7 @@ def test_straight_moves_clear_matches_checking_every_sample_and_fails_routes_as_
     is clear only if all its legs are.
     """
     rng = np.random.default_rng(7)
-    tubes = [
-        Cylinder(rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3), float(rng.uniform(0.004, 0.015)))
-        for _ in range(25)
-    ]
+    tubes = [Cylinder(rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3), float(rng.uniform(0.004, 0.015))) for _ in range(25)]
     index = ObstacleIndex({"clutter": tubes})
     probe = ProbeBody()
     m, step = 400, 0.005
