@@ -18,7 +18,7 @@ collides with any component (its own nuts included).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -425,9 +425,7 @@ def feature_lines(features: list[WorldFeature]) -> list[list[WorldFeature]]:
     return groups
 
 
-def fitting_segments(
-    fitting: FittingSpec, world: WorldLayout, obstacles: ObstacleIndex, options: GenerationOptions
-) -> tuple[list[PathSegment], list[str]]:
+def fitting_segments(fitting: FittingSpec, world: WorldLayout, options: GenerationOptions) -> tuple[list[PathSegment], list[str]]:
     """Per line of sealing circles: a straight pass where the line is horizontal, loops where it is vertical.
 
     A tee on a horizontal run with its branch up thus gets a straight pass over the
@@ -490,51 +488,28 @@ def split_reachable(segment: PathSegment, ok: np.ndarray) -> list[PathSegment]:
         return [segment]
     if not ok.any():
         return []
-    idx = np.arange(n)
-    if segment.closed:
+    features = segment.feature_of_pose
+    order = np.arange(n)
+    if segment.closed:  # start the walk at the first gap, so the arc across the loop's seam stays whole
         first_bad = int(np.argmin(ok))
-        idx = np.r_[np.arange(first_bad, n), np.arange(0, first_bad)]
-    runs: list[list[int]] = []
-    current: list[int] = []
-    for i in idx:
-        if ok[i]:
-            current.append(int(i))
-        elif current:
-            runs.append(current)
-            current = []
-    if current:
-        runs.append(current)
+        order = np.r_[np.arange(first_bad, n), np.arange(0, first_bad)]
+        features = features[first_bad:] + features[:first_bad]
+    edges = np.diff(np.r_[0, ok[order].astype(np.int8), 0])
     out = []
-    for r in runs:
-        if len(r) < 2:
+    for a, b in zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True):
+        if b - a < 2:
             continue  # a lone pose is not a path
+        r = order[a:b]
         out.append(
             replace(
                 segment,
                 positions_m=segment.positions_m[r],
                 pointing=segment.pointing[r],
-                feature_of_pose=[segment.feature_of_pose[i] for i in r],
+                feature_of_pose=features[a:b],
                 closed=False,
             )
         )
     return out
-
-
-def raw_segments(
-    component: ComponentSpec,
-    world: WorldLayout,
-    obstacles: ObstacleIndex,
-    options: GenerationOptions,
-    sides: Mapping[str, FloatArray] | None = None,
-) -> tuple[list[PathSegment], list[str]]:
-    """Stage 3 generation for one component, before unreachable poses are filtered.
-
-    ``sides``: the pipes' working sides from :func:`working_sides`, if computed beforehand.
-    """
-    if isinstance(component, PipeSpec):
-        side = None if sides is None else sides.get(component.id)
-        return pipe_segments(component, world.runs[component.id], obstacles, options, side)
-    return fitting_segments(component, world, obstacles, options)
 
 
 REMOVED_SHARE_WARNING = 0.25
