@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,7 +20,14 @@ from planner.catalog import FeatureCatalog
 from planner.chains import Link, links_from_ports
 from planner.collision import ObstacleIndex
 from planner.errors import InputError, Problem
-from planner.generation import GenerationOptions, PathSegment, filter_reachable, raw_segments, working_sides
+from planner.generation import (
+    GenerationOptions,
+    PathSegment,
+    filter_reachable,
+    fitting_segments,
+    pipe_segments,
+    working_sides,
+)
 from planner.geometry import WorldLayout, build_world
 from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, feature_site, run_site
@@ -241,6 +249,28 @@ class _Assembler:
         return pos, pointing, v, t, seg_of_pose, comp, feat, segments
 
 
+def _generate(
+    layout: Layout, world: WorldLayout, options: PlanOptions
+) -> tuple[dict[str, list[PathSegment]], list[str], ObstacleIndex]:
+    """Every component's paths before reachability, their warnings in layout order, and the collision index.
+
+    Fitting paths need no collision query, so they are generated while the index is
+    built on another thread (the build is numpy work that releases the GIL); pipes
+    need the index for their working sides.
+    """
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="obstacle-index") as pool:
+        building = pool.submit(ObstacleIndex, world.bodies, layout.mounting_planes)
+        generated = {
+            c.id: fitting_segments(c, world, options.generation) for c in layout.components if isinstance(c, FittingSpec)
+        }
+        obstacles = building.result()
+    sides = working_sides(layout.pipes, world, obstacles, options.generation)
+    for pipe in layout.pipes:
+        generated[pipe.id] = pipe_segments(pipe, world.runs[pipe.id], obstacles, options.generation, sides.get(pipe.id))
+    raw = {c.id: generated[c.id][0] for c in layout.components}
+    return raw, [w for c in layout.components for w in generated[c.id][1]], obstacles
+
+
 def plan_world(
     layout: Layout,
     world: WorldLayout,
@@ -256,13 +286,7 @@ def plan_world(
     # Stage 2 needs only the nodes: on a large layout it runs in a worker while stage 3 runs here.
     collect_order = start_order(strategy, nodes, layout.start_world_m, links, options.order_time_budget_s)
     t1 = time.perf_counter()
-    obstacles = ObstacleIndex(world.bodies, layout.mounting_planes)
-    raw: dict[str, list[PathSegment]] = {}
-    gen_warnings: list[str] = []
-    sides = working_sides(layout.pipes, world, obstacles, options.generation)
-    for c in layout.components:
-        raw[c.id], w = raw_segments(c, world, obstacles, options.generation, sides)
-        gen_warnings += w
+    raw, gen_warnings, obstacles = _generate(layout, world, options)
     reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation, world)
     progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")
     visits, in_worker = collect_order()
