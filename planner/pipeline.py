@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -254,19 +253,17 @@ def _generate(
 ) -> tuple[dict[str, list[PathSegment]], list[str], ObstacleIndex]:
     """Every component's paths before reachability, their warnings in layout order, and the collision index.
 
-    Fitting paths need no collision query, so they are generated while the index is
-    built on another thread (the build is numpy work that releases the GIL); pipes
-    need the index for their working sides.
+    (Building the index on a thread while fitting paths are generated gained nothing:
+    the order worker has the other core then, and both hold the GIL often.)
     """
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="obstacle-index") as pool:
-        building = pool.submit(ObstacleIndex, world.bodies, layout.mounting_planes)
-        generated = {
-            c.id: fitting_segments(c, world, options.generation) for c in layout.components if isinstance(c, FittingSpec)
-        }
-        obstacles = building.result()
+    obstacles = ObstacleIndex(world.bodies, layout.mounting_planes)
     sides = working_sides(layout.pipes, world, obstacles, options.generation)
-    for pipe in layout.pipes:
-        generated[pipe.id] = pipe_segments(pipe, world.runs[pipe.id], obstacles, options.generation, sides.get(pipe.id))
+    generated = {
+        c.id: pipe_segments(c, world.runs[c.id], obstacles, options.generation, sides.get(c.id))
+        if isinstance(c, PipeSpec)
+        else fitting_segments(c, world, options.generation)
+        for c in layout.components
+    }
     raw = {c.id: generated[c.id][0] for c in layout.components}
     return raw, [w for c in layout.components for w in generated[c.id][1]], obstacles
 
