@@ -72,6 +72,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "wrap_m": (1e-4, 0.05),
     "wrap_length_m": (0.002, 0.08),
     "lazy_cloud": (1.0, 300.0),
+    "jet_pool_froude": (20.0, 300.0),
 }
 FITTED = tuple(BOUNDS)
 FIXED: dict[str, float] = {"tilt_loss_75deg": 0.10, "tilt_loss_90deg": 0.25}
@@ -97,6 +98,7 @@ START: dict[str, float] = {
     "wrap_m": 0.0365967,
     "wrap_length_m": 0.0346485,
     "lazy_cloud": 30.0,
+    "jet_pool_froude": 60.0,
 }
 """Fixed start of the fit. How it was reached: from the previous calibration (before the wrap and the
 mass-conserving azimuthal normalisation) the wrap was added (2 cm round the pipe at the orifice, decaying over 1 cm)
@@ -109,7 +111,9 @@ wrap is now level-only (scaled by |axis . up|: it does not run down round a hori
 from ``--powell`` from here; a rerun reproduces it. (A run that also moved the capture velocity, the spread and the
 layer width, with the slit spreads as band residuals, reached cost 19.0 but left the slit spreads where they were
 and moved the fitting's loop row out of the paper's scatter; not kept.) The lazy source cloud's ``lazy_cloud``
-starts at 30, from a scan of the slit spreads and the 10 mm/s rows (1, 10, 30, 100, 300) with the rest here."""
+starts at 30, from a scan of the slit spreads and the 10 mm/s rows (10, 30, 100, 300) with the rest here; the jet's
+``jet_pool_froude`` at 60, from a scan of the statics and the 10 mm/s rows (30, 45, 60, 80, 100: the 100 mln/min jet
+height meets < 2 cm from 45 to 80; at 30 the plunging row jumps to 1,158 ppm, see docs/physics.md)."""
 POWELL = (
     "sample_offset_fraction",
     "rise_speed_m_s",
@@ -121,6 +125,7 @@ POWELL = (
     "intensity_free",
     "intensity_attached",
     "lazy_cloud",
+    "jet_pool_froude",
 )
 """Parameters the derivative-free refinement (``--powell``) moves; the rest stay at :data:`START`."""
 REPETITIONS = 40
@@ -148,6 +153,7 @@ WHAT = {
     "wrap_length_m": "plume path over which the wrap decays",
     "lazy_cloud": "lazy source cloud: dilution of the wall-attached outflow at the orifice (its thickness across the wall "
     "grows with the flux: sigma^2 += lazy_cloud Q_b / (2 pi w))",
+    "jet_pool_froude": "a directed jet starts at the nozzle's width: d/2 + (sigma_start - d/2) / (1 + (Fr/jet_pool_froude)^4)",
     "clearance_factor": "the plume centre keeps this many normal widths off a surface",
     "tilt_loss_75deg": "tilt capture: share of the reading lost with the probe axis 75 deg off the inward surface normal",
     "tilt_loss_90deg": "tilt capture: share of the reading lost with the probe axis 90 deg off the inward surface normal",

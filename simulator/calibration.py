@@ -67,6 +67,10 @@ class FieldParams:
     rise speed) before it collapses to the wall layer: the outflow, diluted ``lazy_cloud``-fold by the air it
     entrains at the orifice, must leave through a cloud rising at ``w``, so the cloud thickens with the flux.
     0: its width does not depend on the rate."""
+    jet_pool_froude: float = 0.0
+    """A directed jet leaves at the nozzle's width: the jet branch starts at ``d/2 + (sigma_start - d/2) /
+    (1 + (Fr / jet_pool_froude)^4)`` (a slow outflow stalls and pools in the source cloud; a fast one has left
+    the orifice before it stalls). 0: every jet starts in the source cloud."""
     tilt_loss_75deg: float = 0.0
     """Tilt-dependent capture: the share of the reading lost when the probe axis is 75° off the inward surface
     normal (the aspirated inlet draws from the half-space it faces); with ``tilt_loss_90deg`` it sets the law

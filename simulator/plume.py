@@ -20,7 +20,12 @@ so the model is kinematic and calibrated rather than derived:
    ``r_a = sqrt(Q / (4 π u_c))`` in quadrature (mass conserved: wider and lower,
    the detectable field of a high-flow probe), and caps the sample at the
    fully captured leak, ``q / Q``.
-5. The inlet draws from the half-space it faces: a probe whose axis is tilted
+5. Source widths: a momentum-free (wall) branch starts in the source cloud, whose
+   thickness across the wall grows with its flux (the lazy source cloud); a jet
+   branch starts there only while it is slow, and at the nozzle's width once it
+   is a directed jet (``jet_pool_froude``). Only slow gas wraps round a vertical
+   pipe: the wrap is weighted by the momentum share a puff has lost.
+6. The inlet draws from the half-space it faces: a probe whose axis is tilted
    more than ``a0`` (≈ 64°) off the inward surface normal reads less, by
    ``k (cos a0 - cos a)`` (paper Sec. res:static:angle: ≈ 10 % at 75°, 25 % at 90°).
 
@@ -224,6 +229,10 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     shares = np.array(br_share, dtype=np.float64)
     sig_start = np.array(br_sig, dtype=np.float64)
     bias = np.array(br_bias, dtype=np.float64)
+    if params.jet_pool_froude > 0:
+        # A directed jet has left the orifice before it stalls and pools: it starts at the nozzle's width.
+        pool = 1.0 / (1.0 + (fr / params.jet_pool_froude) ** COANDA_EXPONENT)
+        sig_start = np.where(np.array(br_wall), sig_start, 0.5 * d_noz + (sig_start - 0.5 * d_noz) * pool)
     # The lazy source cloud: the momentum-free (wall) outflow, diluted by the air it entrains at the orifice, leaves
     # through a cloud rising at w, so the cloud is thicker across the wall the larger its flux.
     q_branch = float(m3_s_from_mln_min(leak.rate_mln_min)) * shares
@@ -247,6 +256,8 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
         return np.asarray(lay + (cloud - lay) * np.exp(-s / params.wall_layer_length_m), dtype=np.float64)
 
     centres, sigmas, sigmas_n, volumes, attached, path_s = [], [], [], [], [], []
+    momentum: list[np.ndarray] = []
+    is_wall = np.array(br_wall)
     s = np.zeros(nb)
     d_prev = d0.copy()
     while True:
@@ -264,6 +275,7 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
         volumes.append(q_h2_m3_s * shares * ds_puff / speed)
         attached.append(sd < (params.clearance_factor + 1.0) * sigma_n + 1e-4)
         path_s.append(s.copy())
+        momentum.append(np.where(is_wall, 0.0, m))
         # Advance one puff spacing in substeps, bending, clinging and sliding round the body.
         ds = ds_puff / SUBSTEPS_PER_PUFF
         for _ in range(SUBSTEPS_PER_PUFF):
@@ -292,6 +304,7 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     vol = np.concatenate(volumes)
     att = np.concatenate(attached)
     s_puff = np.concatenate(path_s)
+    jet_share = np.concatenate(momentum)  # share of its exit momentum a puff still carries
 
     r_a = capture_radius_m(sensor, params)
     ref = leak.position_world_m + (leak.radius_m or 0.0) * leak.radial_outflow_world
@@ -304,7 +317,9 @@ def build_puffs(leak: Leak, sensor: SensorProfile, params: FieldParams, up_world
     # round a vertical axis is the way round level: round a horizontal pipe it would run down against buoyancy
     # (there the attached gas rises round the pipe as the plume path already traces), so it scales with |axis . up|.
     level = abs(float(np.dot(la, up)))
-    wrap = params.wrap_m * level * np.exp(-s_puff / max(params.wrap_length_m, 1e-6))
+    # Only slow gas wraps: a jet that passes near the wall is carried on, not spread round it, until its momentum
+    # has decayed (the wall branch has none).
+    wrap = params.wrap_m * level * np.exp(-s_puff / max(params.wrap_length_m, 1e-6)) * (1.0 - jet_share)
     sig_az_eff = np.where(att, np.sqrt(sig**2 + wrap**2 + r_a**2), sig_eff)
     amp_ppm = 1e6 * vol / ((2 * math.pi) ** 1.5 * sig_eff * sig_az_eff * sig_n_eff)
     if att.any():

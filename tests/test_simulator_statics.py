@@ -8,7 +8,6 @@ from simulator.calibration import CALIBRATION
 from simulator.statics import STATEMENTS, Statement
 
 NOT_MET = {
-    "vertical_hole_100_region_height_m": "the 100 mln/min jet's above-threshold region on its side is ~2.45 cm high, not < 2 cm",
     "ms_slit_standoff_m": "the isotropic source cloud cannot confine the mass spectrometer's field to 0.25 cm (docs/physics.md)",
 }
 
