@@ -20,6 +20,8 @@ import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import numpy as np
+
 from planner.chains import Link
 from planner.ordering import STRATEGIES, Node, Visit
 from sniffpath.conventions import FloatArray
@@ -31,12 +33,63 @@ WORKER_GRACE_S = 60.0
 """How long past its search budget a worker may take (start-up, pickles) before it is killed."""
 
 Job = tuple[str, Sequence[Node], FloatArray | None, Sequence[Link], float]
-"""(strategy, nodes, start, links, time budget in s): what the worker is sent."""
+"""(strategy, nodes, start, links, time budget in s): what is ordered."""
+
+Wire = tuple[
+    str, list[str], FloatArray, FloatArray, list[int | None], list[int], FloatArray | None, list[tuple[int, str, int, str]], float
+]
+"""A job as the worker is sent it: the nodes as columns (ids, ends a and b ``(N, 3)``, hints,
+indices) and the links as tuples. Pickling 10,000 small objects with arrays inside took
+longer than the order's start-up."""
+
+Answer = tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]
+"""The visits as columns: node positions ``(N,)``, reversed ``(N,)``, entries and exits ``(N, 3)``."""
 
 
 def _order(job: Job) -> list[Visit]:
     strategy, nodes, start_m, links, budget_s = job
     return STRATEGIES[strategy](nodes, start_m, links, time_budget_s=budget_s)
+
+
+def to_wire(job: Job) -> Wire:
+    strategy, nodes, start_m, links, budget_s = job
+    ends_a = np.array([nd.end_a_m for nd in nodes], dtype=np.float64).reshape(-1, 3)
+    ends_b = np.array([nd.end_b_m for nd in nodes], dtype=np.float64).reshape(-1, 3)
+    return (
+        strategy,
+        [nd.component_id for nd in nodes],
+        ends_a,
+        ends_b,
+        [nd.order_hint for nd in nodes],
+        [nd.index for nd in nodes],
+        start_m,
+        [(lk.i, lk.end_i, lk.j, lk.end_j) for lk in links],
+        budget_s,
+    )
+
+
+def from_wire(wire: Wire) -> Job:
+    strategy, ids, ends_a, ends_b, hints, indices, start_m, links, budget_s = wire
+    nodes = [Node(c, ends_a[k], ends_b[k], hints[k], indices[k]) for k, c in enumerate(ids)]
+    return strategy, nodes, start_m, [Link(*lk) for lk in links], budget_s
+
+
+def to_answer(visits: Sequence[Visit], nodes: Sequence[Node]) -> Answer:
+    position = {nd.component_id: k for k, nd in enumerate(nodes)}
+    return (
+        np.array([position[v.component_id] for v in visits], dtype=np.int64),
+        np.array([v.reversed for v in visits], dtype=bool),
+        np.array([v.entry_m for v in visits], dtype=np.float64).reshape(-1, 3),
+        np.array([v.exit_m for v in visits], dtype=np.float64).reshape(-1, 3),
+    )
+
+
+def from_answer(answer: Answer, nodes: Sequence[Node]) -> list[Visit]:
+    at, rev, entries, exits = answer
+    return [
+        Visit(nodes[k].component_id, r, entries[i].copy(), exits[i].copy())
+        for i, (k, r) in enumerate(zip(at.tolist(), rev.tolist(), strict=True))
+    ]
 
 
 def start_order(
@@ -67,7 +120,7 @@ def start_order(
 
     def talk() -> None:
         # communicate() in a thread: the pipes are drained while this process generates.
-        answer["out"], answer["err"] = worker.communicate(pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL))
+        answer["out"], answer["err"] = worker.communicate(pickle.dumps(to_wire(job), protocol=pickle.HIGHEST_PROTOCOL))
 
     talker = threading.Thread(target=talk, name="order-worker", daemon=True)
     talker.start()
@@ -80,8 +133,8 @@ def start_order(
             return _order(job), False
         if worker.returncode == 0:
             try:
-                visits = pickle.loads(answer["out"])
-            except (pickle.UnpicklingError, EOFError):
+                visits = from_answer(pickle.loads(answer["out"]), job[1])
+            except (pickle.UnpicklingError, EOFError, ValueError, IndexError, TypeError):
                 pass
             else:
                 return visits, True
@@ -92,8 +145,8 @@ def start_order(
 
 def main() -> int:
     """Worker side: read a pickled :data:`Job` on stdin, write the pickled visits to stdout."""
-    job: Job = pickle.loads(sys.stdin.buffer.read())
-    sys.stdout.buffer.write(pickle.dumps(_order(job), protocol=pickle.HIGHEST_PROTOCOL))
+    job = from_wire(pickle.loads(sys.stdin.buffer.read()))
+    sys.stdout.buffer.write(pickle.dumps(to_answer(_order(job), job[1]), protocol=pickle.HIGHEST_PROTOCOL))
     return 0
 
 
