@@ -92,35 +92,73 @@ def from_answer(answer: Answer, nodes: Sequence[Node]) -> list[Visit]:
     ]
 
 
+def uses_worker(strategy: str, n_components: int) -> bool:
+    """Whether a layout this size is ordered in a worker (the manual strategy only reads the layout)."""
+    return strategy != "manual" and n_components >= WORKER_MIN_NODES
+
+
+class Worker:
+    """A worker interpreter started ahead of its job.
+
+    Its start-up (importing numpy, scipy and the ordering code, about 0.4 s) then
+    overlaps the caller's own work on the layout's frames. Close it when done: an
+    unused or unfinished worker is killed.
+    """
+
+    def __init__(self, process: subprocess.Popen[bytes]) -> None:
+        self.process = process
+
+    @classmethod
+    def start(cls) -> Worker | None:
+        """A started worker, or None where this process may not start one (then order in-process)."""
+        root = str(Path(__file__).resolve().parents[1])
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])}
+        try:
+            return cls(
+                subprocess.Popen(
+                    [sys.executable, "-m", "planner.order_worker"],
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    env=env,
+                )
+            )
+        except OSError:
+            return None
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+
+
 def start_order(
-    strategy: str, nodes: Sequence[Node], start_m: FloatArray | None, links: Sequence[Link], budget_s: float
+    strategy: str,
+    nodes: Sequence[Node],
+    start_m: FloatArray | None,
+    links: Sequence[Link],
+    budget_s: float,
+    worker: Worker | None = None,
 ) -> Callable[[], tuple[list[Visit], bool]]:
     """Start ordering; the returned call waits for the visits and says whether a worker computed them.
 
-    The manual strategy only reads the layout and always runs in-process.
+    ``worker``: one started beforehand (:meth:`Worker.start`) for a large layout; the
+    caller closes it. Without one, a large layout starts its own.
     """
     job: Job = (strategy, list(nodes), start_m, list(links), budget_s)
-    if strategy == "manual" or len(nodes) < WORKER_MIN_NODES:
+    if not uses_worker(strategy, len(nodes)):
         visits = _order(job)
         return lambda: (visits, False)
-    root = str(Path(__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])}
-    try:
-        worker = subprocess.Popen(
-            [sys.executable, "-m", "planner.order_worker"],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            env=env,
-        )
-    except OSError:  # no processes allowed here: order in-process
+    worker = worker or Worker.start()
+    if worker is None:  # no processes allowed here: order in-process
         visits = _order(job)
         return lambda: (visits, False)
+    process = worker.process
     answer: dict[str, bytes] = {}
 
     def talk() -> None:
         # communicate() in a thread: the pipes are drained while this process generates.
-        answer["out"], answer["err"] = worker.communicate(pickle.dumps(to_wire(job), protocol=pickle.HIGHEST_PROTOCOL))
+        answer["out"], answer["err"] = process.communicate(pickle.dumps(to_wire(job), protocol=pickle.HIGHEST_PROTOCOL))
 
     talker = threading.Thread(target=talk, name="order-worker", daemon=True)
     talker.start()
@@ -128,10 +166,10 @@ def start_order(
     def collect() -> tuple[list[Visit], bool]:
         talker.join(budget_s + WORKER_GRACE_S)
         if talker.is_alive():  # a hung worker: its search has a deadline, so something else is wrong
-            worker.kill()
+            process.kill()
             talker.join()
             return _order(job), False
-        if worker.returncode == 0:
+        if process.returncode == 0:
             try:
                 visits = from_answer(pickle.loads(answer["out"]), job[1])
             except (pickle.UnpicklingError, EOFError, ValueError, IndexError, TypeError):

@@ -32,7 +32,7 @@ from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, feature_site, run_site
 from planner.linking import Transit, TransitOptions, order_segments, plan_transits
 from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
-from planner.order_worker import start_order
+from planner.order_worker import Worker, start_order, uses_worker
 from planner.ordering import STRATEGIES, Node
 from planner.plan import OrderStep, Plan, Segment, pose_steps
 from planner.speeds import SpeedDesign, SpeedDesigner
@@ -275,13 +275,15 @@ def plan_world(
     options: PlanOptions,
     progress: Progress = _noop,
     layout_data: dict[str, Any] | None = None,
+    order_worker: Worker | None = None,
 ) -> Plan:
+    """Stages 2-4 and the speeds for a layout in the world frame; ``order_worker`` one started beforehand, if any."""
     sensor = sensor_from(catalog, options.sensor)
     strategy = options.strategy or layout.strategy
     t0 = time.perf_counter()
     nodes, links = ordering_nodes(world)
     # Stage 2 needs only the nodes: on a large layout it runs in a worker while stage 3 runs here.
-    collect_order = start_order(strategy, nodes, layout.start_world_m, links, options.order_time_budget_s)
+    collect_order = start_order(strategy, nodes, layout.start_world_m, links, options.order_time_budget_s, order_worker)
     t1 = time.perf_counter()
     raw, gen_warnings, obstacles = _generate(layout, world, options)
     reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation, world)
@@ -377,9 +379,16 @@ def plan_layout(
     check_options(options)
     sensor_from(catalog, options.sensor)
     t0 = time.perf_counter()
-    layout, world = prepare(layout_file, catalog)
-    progress(f"frames: {len(layout.components)} components in the world frame in {time.perf_counter() - t0:.2f} s")
-    plan = plan_world(layout, world, catalog, options, progress, layout_file.model_dump(mode="json", exclude_none=True))
+    # A large layout's order worker starts now, so its start-up overlaps stage 1.
+    worker = Worker.start() if uses_worker(options.strategy or layout_file.strategy, len(layout_file.components)) else None
+    try:
+        layout, world = prepare(layout_file, catalog)
+        progress(f"frames: {len(layout.components)} components in the world frame in {time.perf_counter() - t0:.2f} s")
+        layout_data = layout_file.model_dump(mode="json", exclude_none=True)
+        plan = plan_world(layout, world, catalog, options, progress, layout_data, order_worker=worker)
+    finally:
+        if worker is not None:
+            worker.close()
     if not options.repair:
         return plan
     from planner.repair import repair_plan  # it verifies, and verification plans the baseline with this module

@@ -177,6 +177,22 @@ def test_a_failing_worker_falls_back_to_ordering_in_process(monkeypatch: pytest.
     assert _same_visits(visits, order_nearest(nodes, start))
 
 
+def test_a_worker_started_ahead_orders_the_job_and_an_unused_one_is_killed(monkeypatch: pytest.MonkeyPatch) -> None:
+    from planner import order_worker
+
+    nodes, start = _worker_job(8)
+    monkeypatch.setattr(order_worker, "WORKER_MIN_NODES", 1)
+    ahead = order_worker.Worker.start()
+    assert ahead is not None
+    visits, in_worker = order_worker.start_order("nearest", nodes, start, [], 1.0, ahead)()
+    assert in_worker and ahead.process.returncode == 0
+    assert _same_visits(visits, order_nearest(nodes, start))
+    unused = order_worker.Worker.start()
+    assert unused is not None
+    unused.close()  # e.g. the layout failed validation before any order was asked for
+    assert unused.process.returncode is not None  # gone, not left waiting for a job
+
+
 def test_small_layouts_and_manual_orders_stay_in_process() -> None:
     from planner import order_worker
 
