@@ -26,45 +26,59 @@ from sniffpath.conventions import UP_WORLD, FloatArray
 
 
 class _Costs:
-    """Entry costs of a component's few segments, in plain floats (numpy per 3-vector is slower here)."""
+    """Entry costs of a component's few segments, in plain floats (numpy per 3-vector is slower here).
 
-    def __init__(self, segments: list[PathSegment]) -> None:
+    Points are numbered: 0 is the component's entry point, ``1 + 2i`` and ``2 + 2i``
+    the first and last pose of open segment i, and a loop's poses get numbers as they
+    are first left from; the memo of costs is keyed by (point, segment) numbers.
+    """
+
+    def __init__(self, start: tuple[float, ...], segments: list[PathSegment]) -> None:
         self.segments = segments
-        self.ends = [(tuple(s.positions_m[0].tolist()), tuple(s.positions_m[-1].tolist())) for s in segments]
+        self.points: list[tuple[float, ...]] = [start]
+        for s in segments:
+            self.points += [tuple(s.positions_m[0].tolist()), tuple(s.positions_m[-1].tolist())]
+        self._loop_pose: dict[tuple[int, int], int] = {}
         # The swaps re-cost the same (point, segment) pairs many times; the points are
         # the entry point and segments' exits, so the memo stays small.
-        self._memo: dict[tuple[tuple[float, ...], int], tuple[float, int, tuple[float, ...]]] = {}
+        self._memo: dict[int, tuple[float, int, int]] = {}
 
-    def entry(self, here: tuple[float, ...], i: int) -> tuple[float, int, tuple[float, ...]]:
-        """Cost of entering segment ``i`` from ``here``: (distance, entry pose index, exit point).
+    def entry(self, here: int, i: int) -> tuple[float, int, int]:
+        """Cost of entering segment ``i`` from point ``here``: (distance, entry pose index, exit point).
 
         A loop is entered at its nearest pose and left there after one round; an open
         segment at its nearer end and left at the other.
         """
-        known = self._memo.get((here, i))
+        key = here * len(self.segments) + i
+        known = self._memo.get(key)
         if known is not None:
             return known
         seg = self.segments[i]
+        p = self.points[here]
+        result: tuple[float, int, int]
         if seg.closed:
-            d = seg.positions_m - np.asarray(here)
+            d = seg.positions_m - np.asarray(p)
             d2 = np.einsum("ij,ij->i", d, d)
             k = int(np.argmin(d2))
-            result = (math.sqrt(float(d2[k])), k, tuple(seg.positions_m[k].tolist()))
+            exit_id = self._loop_pose.get((i, k))
+            if exit_id is None:
+                exit_id = self._loop_pose[(i, k)] = len(self.points)
+                self.points.append(tuple(seg.positions_m[k].tolist()))
+            result = (math.sqrt(float(d2[k])), k, exit_id)
         else:
-            first, last = self.ends[i]
-            d0, d1 = math.dist(here, first), math.dist(here, last)
-            result = (d0, 0, last) if d0 <= d1 else (d1, len(seg.positions_m) - 1, first)
-        self._memo[(here, i)] = result
+            d0, d1 = math.dist(p, self.points[1 + 2 * i]), math.dist(p, self.points[2 + 2 * i])
+            result = (d0, 0, 2 + 2 * i) if d0 <= d1 else (d1, len(seg.positions_m) - 1, 1 + 2 * i)
+        self._memo[key] = result
         return result
 
-    def sequence(self, here: tuple[float, ...], seq: list[int]) -> float:
+    def sequence(self, here: int, seq: list[int]) -> float:
         total = 0.0
         for i in seq:
             c, _, here = self.entry(here, i)
             total += c
         return total
 
-    def prefixes(self, here: tuple[float, ...], seq: list[int]) -> tuple[list[float], list[tuple[float, ...]]]:
+    def prefixes(self, here: int, seq: list[int]) -> tuple[list[float], list[int]]:
         """Cost of ``seq[:i]`` and the point it ends at, for i = 0..len(seq)."""
         totals, points, total = [0.0], [here], 0.0
         for i in seq:
@@ -74,7 +88,7 @@ class _Costs:
             points.append(here)
         return totals, points
 
-    def cheaper(self, total: float, here: tuple[float, ...], rest: list[int], bound: float) -> float | None:
+    def cheaper(self, total: float, here: int, rest: list[int], bound: float) -> float | None:
         """``total`` plus the cost of ``rest`` from ``here`` if that is below ``bound``, else None (given up early)."""
         for i in rest:
             c, _, here = self.entry(here, i)
@@ -83,7 +97,7 @@ class _Costs:
                 return None
         return total
 
-    def oriented(self, here: tuple[float, ...], seq: list[int]) -> list[PathSegment]:
+    def oriented(self, here: int, seq: list[int]) -> list[PathSegment]:
         out = []
         for i in seq:
             _, k, here = self.entry(here, i)
@@ -97,8 +111,8 @@ def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[Pat
 
     Greedy from the entry point, then pairwise swaps while they shorten the transit.
     """
-    costs = _Costs(segments)
-    start = tuple(np.asarray(entry_m, dtype=np.float64).tolist())
+    costs = _Costs(tuple(np.asarray(entry_m, dtype=np.float64).tolist()), segments)
+    start = 0
     if len(segments) <= 1:
         return costs.oriented(start, list(range(len(segments))))
     remaining = list(range(len(segments)))
