@@ -158,7 +158,7 @@ class ObstacleIndex:
         """
         self.origin = np.zeros(3)
         self.dims = np.ones(3, dtype=np.int64)
-        self.keys = np.zeros(0, dtype=np.int64)
+        self.keys: np.ndarray = np.zeros(0, dtype=np.int64)
         self.offsets = np.zeros(1, dtype=np.int64)
         self.cyl_ids = np.zeros(0, dtype=np.int64)
         if len(self.radii) == 0:
@@ -200,12 +200,20 @@ class ObstacleIndex:
             first_pair = int(stops[c0] - counts[c0])
             pairs[first_pair : first_pair + len(chunk)] = ((ix * self.dims[1] + iy) * self.dims[2] + iz) * n_cyl + parent[chunk]
         pairs.sort()  # one 1-D sort instead of a 2-D unique
-        pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
-        voxel, cyl = pairs // n_cyl, pairs % n_cyl
+        fresh = np.empty(len(pairs), dtype=bool)
+        fresh[0] = True
+        np.not_equal(pairs[1:], pairs[:-1], out=fresh[1:])
+        pairs = pairs[fresh]
+        # ufuncs with an int32 output work in small buffers: no int64 temporary the size of pairs.
+        self.cyl_ids = np.empty(len(pairs), dtype=np.int32)
+        np.remainder(pairs, n_cyl, out=self.cyl_ids, casting="unsafe")
+        key_type = np.int32 if int(self.dims.prod()) < 2**31 else np.int64
+        voxel = np.empty(len(pairs), dtype=key_type)
+        np.floor_divide(pairs, n_cyl, out=voxel, casting="unsafe")
+        del pairs
         first = np.flatnonzero(np.r_[True, voxel[1:] != voxel[:-1]])
         self.keys = voxel[first]
-        self.offsets = np.r_[first, len(pairs)].astype(np.int64)
-        self.cyl_ids = cyl
+        self.offsets = np.r_[first, len(voxel)].astype(np.int64)
         self._build_tables()
 
     BUILD_BATCH = 262_144
@@ -226,16 +234,26 @@ class ObstacleIndex:
         """
         b = self.BRICK
         self.brick_dims = (self.dims + b - 1) // b
-        ix = self.keys // (self.dims[1] * self.dims[2])
-        iy = (self.keys // self.dims[2]) % self.dims[1]
-        iz = self.keys % self.dims[2]
-        brick = ((ix // b) * self.brick_dims[1] + iy // b) * self.brick_dims[2] + iz // b
-        local = ((ix % b) * b + iy % b) * b + iz % b
-        occupied, brick_no = np.unique(brick, return_inverse=True)
-        self.brick_table = np.full(int(self.brick_dims.prod()), -1, dtype=np.int32)
-        self.brick_table[occupied] = np.arange(len(occupied), dtype=np.int32)
-        self.voxel_table = np.full((len(occupied), b**3), -1, dtype=np.int32)
-        self.voxel_table[brick_no, local] = np.arange(len(self.keys), dtype=np.int32)
+
+        def split(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Brick number and voxel-in-brick number ``(K,)`` of voxel keys ``(K,)``."""
+            k = keys.astype(np.int64)
+            ix, iy, iz = k // (self.dims[1] * self.dims[2]), (k // self.dims[2]) % self.dims[1], k % self.dims[2]
+            brick = ((ix // b) * self.brick_dims[1] + iy // b) * self.brick_dims[2] + iz // b
+            return brick, ((ix % b) * b + iy % b) * b + iz % b
+
+        # Two passes over the keys in batches: mark the occupied bricks and number them in
+        # grid order (a cumulative sum, not a sort), then fill each one's table.
+        batches = range(0, len(self.keys), self.BUILD_BATCH)
+        occupied = np.zeros(int(self.brick_dims.prod()), dtype=bool)
+        for i in batches:
+            occupied[split(self.keys[i : i + self.BUILD_BATCH])[0]] = True
+        self.brick_table = np.cumsum(occupied, dtype=np.int32) - 1
+        self.brick_table[~occupied] = -1
+        self.voxel_table = np.full((int(occupied.sum()), b**3), -1, dtype=np.int32)
+        for i in batches:
+            brick, local = split(self.keys[i : i + self.BUILD_BATCH])
+            self.voxel_table[self.brick_table[brick], local] = np.arange(i, i + len(brick), dtype=np.int32)
 
     def _slots(self, pts: FloatArray) -> np.ndarray:
         """Slot ``(N,)`` in ``keys`` of each point's voxel, -1 where the voxel lists no solid or lies outside the grid."""
