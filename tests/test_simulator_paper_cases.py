@@ -75,6 +75,28 @@ def test_horizontal_probe_is_less_reliable_than_the_vertical_probe_at_30() -> No
     assert horizontal.detection_rate < vertical.detection_rate
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="model gap: with an end segment outside the leak's influence (paper Sec. methods:protocols) the vertical "
+    "plunging row reads ~390 ppm, not 616 +- 24; the paper case's 616 comes from the sensor's tail holding the probe "
+    "at the path's last pose, 2 mm off the wall in the wall layer; see docs/physics.md 'Known gaps' (c)",
+)
+def test_vertical_plunging_row_with_the_protocols_end_segment() -> None:
+    """The paper's passes end outside the leak's influence; the plunging line ends 2 mm off the wall, in the layer."""
+    from rules.path_shapes import straight_line
+    from simulator.paper_cases import PAPER_SEED, Y, build_case
+    from simulator.sensor import XXS_H2
+
+    case = build_case("vertical_pipe", "plunging", "axial")
+    pos, axes = case.positions_world_m, case.probe_axes_world
+    off, _ = straight_line(pos[-1], pos[-1] - 0.03 * Y, axes[-1], 0.001)
+    pos, axes = np.vstack([pos, off[1:]]), np.vstack([axes, np.tile(axes[-1], (len(off) - 1, 1))])
+    t = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pos, axis=0), axis=1))] / 0.01
+    pk = combined_peaks(pos, t, case.leaks, XXS_H2, 20, PAPER_SEED, probe_axes_world=axes)
+    mean_p, sigma_p = PAPER_10_MM_S[("vertical_pipe", "plunging", "axial")]
+    assert abs(pk.mean() - mean_p) <= sigma_p, pk.mean()
+
+
 @pytest.mark.parametrize("outflow", [0, 1, 2])
 def test_horizontal_pipe_vertical_probe_detects_every_direction_at_10(outflow: int) -> None:
     """Sec. res:static / res:dynamic:orientation: the zenith pass detects every outflow direction (10 mm/s)."""
