@@ -79,12 +79,14 @@ class PathSegment:
 
     def rotated(self, start: int) -> PathSegment:
         """A closed segment starting at pose ``start`` and returning to it."""
-        idx = np.r_[np.arange(start, len(self.positions_m)), np.arange(0, start + 1)]
+        n = len(self.positions_m)
+        idx = (np.arange(n + 1) + start) % n
+        features = self.feature_of_pose
         return replace(
             self,
             positions_m=self.positions_m[idx],
             pointing=self.pointing[idx],
-            feature_of_pose=[self.feature_of_pose[i] for i in idx],
+            feature_of_pose=features[start:] + features[: start + 1],
             closed=False,
         )
 
@@ -492,9 +494,11 @@ def split_reachable(segment: PathSegment, ok: np.ndarray) -> list[PathSegment]:
     order = np.arange(n)
     if segment.closed:  # start the walk at the first gap, so the arc across the loop's seam stays whole
         first_bad = int(np.argmin(ok))
-        order = np.r_[np.arange(first_bad, n), np.arange(0, first_bad)]
+        order = (order + first_bad) % n
         features = features[first_bad:] + features[:first_bad]
-    edges = np.diff(np.r_[0, ok[order].astype(np.int8), 0])
+    padded = np.zeros(n + 2, dtype=np.int8)  # (np.r_ costs more than the rest of this function)
+    padded[1:-1] = ok[order]
+    edges = np.diff(padded)
     out = []
     for a, b in zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True):
         if b - a < 2:
