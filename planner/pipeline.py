@@ -248,6 +248,17 @@ class _Assembler:
         return pos, pointing, v, t, seg_of_pose, comp, feat, segments
 
 
+def _wxyz_from_pointing(pointing: FloatArray, block: int = 16_384) -> FloatArray:
+    """Probe orientations ``(N, 4)`` wxyz from pointing directions ``(N, 3)``, in blocks.
+
+    The conversion's temporaries are ~130 bytes a pose: in one piece, 400,000 poses
+    would map 50 MB of fresh pages, which costs more here than the arithmetic.
+    """
+    return np.concatenate(
+        [quat_wxyz_from_matrix(R_world_probe_from_directions(pointing[i : i + block])) for i in range(0, len(pointing), block)]
+    )
+
+
 def _generate(
     layout: Layout, world: WorldLayout, options: PlanOptions
 ) -> tuple[dict[str, list[PathSegment]], list[str], ObstacleIndex]:
@@ -340,11 +351,7 @@ def plan_world(
         asm.inspect(s, design.v_m_s, design.dwell_pose if dwell_s > 0 else None, dwell_s)
     positions, pointing, v, t, seg_of_pose, comp, feat, segments = asm.finish()
     progress(f"link + speeds: {len(positions)} poses, {len(segments)} segments in {time.perf_counter() - t2:.2f} s")
-    wxyz = (
-        quats_in_one_hemisphere(quat_wxyz_from_matrix(R_world_probe_from_directions(pointing)))
-        if len(positions)
-        else np.zeros((0, 4))
-    )
+    wxyz = quats_in_one_hemisphere(_wxyz_from_pointing(pointing)) if len(positions) else np.zeros((0, 4))
     return Plan(
         layout_name=layout.name,
         sensor=sensor.name,
