@@ -228,20 +228,11 @@ class _Assembler:
         starts = stops - counts
         seg_len = np.add.reduceat(step, starts)
         seg_dur = np.add.reduceat(dt, starts)
+        # Plain Python numbers first: indexing numpy arrays element by element costs more than the Segments.
+        columns = zip(seg_len.tolist(), seg_dur.tolist(), starts.tolist(), stops.tolist(), strict=True)
         segments = [
-            Segment(
-                i,
-                r.component_id,
-                r.feature_id,
-                r.topology,
-                r.kind,
-                r.v_m_s,
-                float(seg_len[i]),
-                float(seg_dur[i]),
-                int(starts[i]),
-                int(stops[i]),
-            )
-            for i, r in enumerate(self.runs)
+            Segment(i, r.component_id, r.feature_id, r.topology, r.kind, r.v_m_s, length, duration, start, stop)
+            for i, (r, (length, duration, start, stop)) in enumerate(zip(self.runs, columns, strict=True))
         ]
         comp = [r.component_id for r in self.runs for _ in range(len(r.positions))]
         feat = [f for r in self.runs for f in r.feature_of_pose]
