@@ -224,20 +224,36 @@ def straight_moves_clear(
     return ~blocked[groups]
 
 
-def _routes_clear(pos: FloatArray, ptg: FloatArray, obstacles: ObstacleIndex, probe: ProbeBody, step_m: float) -> np.ndarray:
-    """Whether each of P routes (waypoints ``pos`` and pointing ``ptg``, both ``(P, K, 3)``) is clear, in one batch.
+def _routes_clear(
+    routes: list[tuple[FloatArray, FloatArray]], obstacles: ObstacleIndex, probe: ProbeBody, step_m: float
+) -> list[np.ndarray]:
+    """For each route set (waypoints and pointing, both ``(P, K, 3)``, K may differ), whether each route is clear.
 
-    A route's first and last poses are known clear (planned poses), and each leg
-    starts where the last one ended: so every leg leaves out its start, and the last
-    leg its end too.
+    All in one batched query. A route's first and last poses are known clear
+    (planned poses), and each leg starts where the last one ended: so every leg
+    leaves out its start, and the last leg its end too.
     """
-    p, k = pos.shape[:2]
-    a, b = pos[:, :-1].reshape(-1, 3), pos[:, 1:].reshape(-1, 3)
-    da, db = ptg[:, :-1].reshape(-1, 3), ptg[:, 1:].reshape(-1, 3)
-    last_leg = np.tile(np.arange(k - 1) == k - 2, p)
-    route = np.repeat(np.arange(p), k - 1)
-    ok = straight_moves_clear(a, da, b, db, obstacles, probe, step_m, skip_start=True, skip_end=last_leg, group=route)
-    return np.asarray(ok.reshape(p, k - 1).all(axis=1))
+    legs: list[tuple[FloatArray, ...]] = []
+    last_legs, groups = [], []
+    first_group = 0
+    for pos, ptg in routes:
+        p, k = pos.shape[:2]
+        legs.append(
+            (pos[:, :-1].reshape(-1, 3), ptg[:, :-1].reshape(-1, 3), pos[:, 1:].reshape(-1, 3), ptg[:, 1:].reshape(-1, 3))
+        )
+        last_legs.append(np.tile(np.arange(k - 1) == k - 2, p))
+        groups.append(first_group + np.repeat(np.arange(p), k - 1))
+        first_group += p
+    a, da, b, db = (np.concatenate([leg[c] for leg in legs]) for c in range(4))
+    ok = straight_moves_clear(
+        a, da, b, db, obstacles, probe, step_m, skip_start=True, skip_end=np.concatenate(last_legs), group=np.concatenate(groups)
+    )
+    out, at = [], 0
+    for pos, _ in routes:
+        p, k = pos.shape[:2]
+        out.append(np.asarray(ok[at : at + p * (k - 1)].reshape(p, k - 1).all(axis=1)))
+        at += p * (k - 1)
+    return out
 
 
 Routes = tuple[FloatArray, FloatArray]
@@ -269,25 +285,37 @@ def plan_transits(
     out: list[Transit | None] = [None] * len(a)
     pending = np.arange(len(a))
 
-    def attempt(route: Callable[[FloatArray, FloatArray, FloatArray, FloatArray], Routes]) -> None:
+    def attempt(builders: list[RouteBuilder]) -> None:
+        """Try these routes, in order, on every pending move; each move takes the first that is clear."""
         nonlocal pending
-        if len(pending) == 0:
+        if len(pending) == 0 or not builders:
             return
-        pos, ptg = route(a[pending], da[pending], b[pending], db[pending])
-        ok = _routes_clear(pos, ptg, obstacles, probe, options.step_m)
-        for j in np.flatnonzero(ok).tolist():
-            out[int(pending[j])] = Transit(pos[j], ptg[j], True)
-        pending = pending[~ok]
+        routes = [build(a[pending], da[pending], b[pending], db[pending]) for build in builders]
+        taken = np.zeros(len(pending), dtype=bool)
+        for (pos, ptg), ok in zip(routes, _routes_clear(routes, obstacles, probe, options.step_m), strict=True):
+            for j in np.flatnonzero(ok & ~taken).tolist():
+                out[int(pending[j])] = Transit(pos[j], ptg[j], True)
+            taken |= ok
+        pending = pending[~taken]
 
-    attempt(lambda a, da, b, db: (np.stack([a, b], axis=1), np.stack([da, db], axis=1)))
-    for _, _, route in _detours_shortest_first(options):
-        attempt(route)
+    attempt([lambda a, da, b, db: (np.stack([a, b], axis=1), np.stack([da, db], axis=1))])
+    detours = [route for _, _, route in _detours_shortest_first(options)]
+    # The first detours clear most blocked moves, one at a time; the few moves left after
+    # them mostly fail every try, so the rest go in batches (one query instead of one each).
+    for i in range(DETOURS_ONE_BY_ONE):
+        attempt(detours[i : i + 1])
+    for i in range(DETOURS_ONE_BY_ONE, len(detours), DETOUR_BATCH):
+        attempt(detours[i : i + DETOUR_BATCH])
     for i in pending.tolist():
         out[i] = Transit(np.stack([a[i], b[i]]), np.stack([da[i], db[i]]), False)
     return [t for t in out if t is not None]
 
 
 RouteBuilder = Callable[[FloatArray, FloatArray, FloatArray, FloatArray], Routes]
+
+DETOURS_ONE_BY_ONE = 4
+"""Detours tried on their own before the rest are tried in batches of DETOUR_BATCH (same routes chosen)."""
+DETOUR_BATCH = 4
 
 
 def _detours_shortest_first(options: TransitOptions) -> list[tuple[float, int, RouteBuilder]]:
