@@ -7,6 +7,7 @@ lengths to metres, fitting poses to ``T_world_component`` (4, 4).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -109,8 +110,16 @@ def T_world_component_from_pose(fitting: Fitting, units: str) -> FloatArray:
         R = matrix_from_quat_wxyz(pose.quaternion_wxyz)
     else:
         assert pose.axis is not None
-        R = R_world_component_from_axis_roll(pose.axis, float(rad_from_deg(pose.roll_deg or 0.0)))
+        R = _rotation_from_axis_roll(tuple(float(x) for x in pose.axis), float(pose.roll_deg or 0.0))
     return T_from_R_t(R, t)
+
+
+@lru_cache(maxsize=4096)
+def _rotation_from_axis_roll(axis: tuple[float, ...], roll_deg: float) -> FloatArray:
+    """:func:`R_world_component_from_axis_roll`, once per distinct pose (a plant repeats a few orientations)."""
+    R = R_world_component_from_axis_roll(axis, float(rad_from_deg(roll_deg)))
+    R.setflags(write=False)
+    return R
 
 
 def resolve_layout(layout: LayoutFile) -> Layout:
