@@ -9,13 +9,13 @@ verification against the worst-case leak ensemble is :mod:`planner.verify`.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from planner.catalog import FeatureCatalog
+from planner.catalog import FeatureCatalog, FittingType
 from planner.chains import Link, links_from_ports
 from planner.collision import ObstacleIndex
 from planner.errors import InputError, Problem
@@ -33,7 +33,7 @@ from planner.leak_ensemble import Site, feature_site, run_site
 from planner.linking import Transit, TransitOptions, order_segments, plan_transits
 from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
 from planner.order_worker import Worker, start_order, uses_worker
-from planner.ordering import STRATEGIES, Node
+from planner.ordering import STRATEGIES, Node, Visit
 from planner.plan import OrderStep, Plan, Segment, pose_steps
 from planner.speeds import SpeedDesign, SpeedDesigner
 from rules.table import TABLE_SENSOR
@@ -113,16 +113,21 @@ def check_options(options: PlanOptions) -> None:
 
 def ordering_nodes(world: WorldLayout) -> tuple[list[Node], list[Link]]:
     """Stage 2 input: one node per component, and the links where pipes meet fitting ports."""
+    return layout_nodes(world.layout, world.fitting_types)
+
+
+def layout_nodes(layout: Layout, fitting_types: Mapping[str, FittingType]) -> tuple[list[Node], list[Link]]:
+    """:func:`ordering_nodes` from the resolved layout alone (no bodies or features needed)."""
     nodes = []
     pipe_ends = []
     ports = []
-    for k, c in enumerate(world.layout.components):
+    for k, c in enumerate(layout.components):
         if isinstance(c, PipeSpec):
             nodes.append(Node(c.id, c.axis_world_m[0], c.axis_world_m[-1], c.attributes.order_hint, c.index))
             pipe_ends.append((k, c.axis_world_m[0], c.axis_world_m[-1]))
         else:
             nodes.append(Node(c.id, c.position_world_m, c.position_world_m, c.attributes.order_hint, c.index))
-            ft = world.fitting_types[c.fitting_type]
+            ft = fitting_types[c.fitting_type]
             if ft.ports:
                 ports.append((k, transform_points(c.T_world_component, np.array([p.position_m for p in ft.ports]))))
     return nodes, links_from_ports(pipe_ends, ports)
@@ -239,6 +244,18 @@ class _Assembler:
         return pos, pointing, v, t, seg_of_pose, comp, feat, segments
 
 
+OrderCollector = Callable[[], tuple[list[Visit], bool]]
+"""Waits for stage 2's visits; says whether a worker process computed them."""
+
+
+def _start_order(
+    layout: Layout, fitting_types: Mapping[str, FittingType], options: PlanOptions, worker: Worker | None = None
+) -> OrderCollector:
+    nodes, links = layout_nodes(layout, fitting_types)
+    strategy = options.strategy or layout.strategy
+    return start_order(strategy, nodes, layout.start_world_m, links, options.order_time_budget_s, worker)
+
+
 def _wxyz_from_pointing(pointing: FloatArray, block: int = 16_384) -> FloatArray:
     """Probe orientations ``(N, 4)`` wxyz from pointing directions ``(N, 3)``, in blocks.
 
@@ -277,15 +294,18 @@ def plan_world(
     options: PlanOptions,
     progress: Progress = _noop,
     layout_data: dict[str, Any] | None = None,
-    order_worker: Worker | None = None,
+    order: OrderCollector | None = None,
 ) -> Plan:
-    """Stages 2-4 and the speeds for a layout in the world frame; ``order_worker`` one started beforehand, if any."""
+    """Stages 2-4 and the speeds for a layout in the world frame.
+
+    ``order``: stage 2 already started for this layout (:func:`plan_layout` starts it
+    before stage 1 ends); without it, it is started here.
+    """
     sensor = sensor_from(catalog, options.sensor)
     strategy = options.strategy or layout.strategy
     t0 = time.perf_counter()
-    nodes, links = ordering_nodes(world)
     # Stage 2 needs only the nodes: on a large layout it runs in a worker while stage 3 runs here.
-    collect_order = start_order(strategy, nodes, layout.start_world_m, links, options.order_time_budget_s, order_worker)
+    collect_order = order or _start_order(layout, world.fitting_types, options)
     t1 = time.perf_counter()
     raw, gen_warnings, obstacles = _generate(layout, world, options)
     reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation, world)
@@ -377,13 +397,18 @@ def plan_layout(
     check_options(options)
     sensor_from(catalog, options.sensor)
     t0 = time.perf_counter()
-    # A large layout's order worker starts now, so its start-up overlaps stage 1.
+    # A large layout's order worker starts now, so its start-up overlaps stage 1, and it
+    # gets its job as soon as the poses are resolved, before bodies and features are built.
     worker = Worker.start() if uses_worker(options.strategy or layout_file.strategy, len(layout_file.components)) else None
     try:
-        layout, world = prepare(layout_file, catalog)
+        layout = resolve_layout(layout_file)
+        check_fitting_types(layout, catalog)
+        types = {name: catalog.fitting_type(name) for name in {f.fitting_type for f in layout.fittings}}
+        order = _start_order(layout, {k: v for k, v in types.items() if v is not None}, options, worker)
+        world = build_world(layout, catalog)
         progress(f"frames: {len(layout.components)} components in the world frame in {time.perf_counter() - t0:.2f} s")
         layout_data = layout_file.model_dump(mode="json", exclude_none=True)
-        plan = plan_world(layout, world, catalog, options, progress, layout_data, order_worker=worker)
+        plan = plan_world(layout, world, catalog, options, progress, layout_data, order=order)
     finally:
         if worker is not None:
             worker.close()
