@@ -168,19 +168,21 @@ class _Assembler:
     def add_transit(self, tr: Transit, label: str) -> None:
         if not tr.clear:
             self.warnings.append(f"transit {label}: no collision-free move found; the straight move is kept, check it on site")
-        a, da = tr.positions_m[0], tr.pointing[0]
-        if (
-            len(tr.positions_m) == 2
-            and float(np.linalg.norm(tr.positions_m[1] - a)) < 1e-9
-            and float(np.dot(tr.pointing[1], da)) > 1 - 1e-9
-        ):
-            return
+        if len(tr.positions_m) == 2:  # a move that goes nowhere adds no poses
+            step, turn = tr.positions_m[1] - tr.positions_m[0], tr.pointing[1] @ tr.pointing[0]
+            if step @ step < 1e-18 and turn > 1 - 1e-9:
+                return
         n = len(tr.positions_m) - 1
         v = self.options.transit_speed_m_s
         self.runs.append(_Run(tr.positions_m[1:], tr.pointing[1:], v, 0.0, None, None, None, "transit", [None] * n))
 
     def inspect(self, s: PathSegment, v: float, dwell_pose: int | None = None, dwell_s: float = 0.0) -> None:
         """The segment's poses at speed ``v``; with a dwell, split after ``dwell_pose`` by a hold there."""
+        if dwell_pose is None:  # the common case, without the slicing below
+            self.runs.append(
+                _Run(s.positions_m, s.pointing, v, 0.0, s.component_id, s.feature_id, s.topology, s.kind, s.feature_of_pose)
+            )
+            return
         cut = len(s.positions_m) if dwell_pose is None else dwell_pose + 1
         parts = [(0, cut)] + ([] if dwell_pose is None else [(cut, len(s.positions_m))])
         for n_part, (i0, i1) in enumerate(parts):
