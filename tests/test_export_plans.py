@@ -131,6 +131,26 @@ def test_fixture_plan_survives_the_native_format() -> None:
     assert back.layout == plan.layout
 
 
+def test_the_plan_file_is_the_native_dict_one_pose_per_line() -> None:
+    """plan_to_json writes exactly plan_to_dict's JSON (values and key order), quickly and one pose per line."""
+    import json
+
+    from planner.plan import plan_to_json
+
+    plan = fixture_plan()
+    plan.component_of_pose[0] = 'odd "id" \\ ü'  # escaped as JSON, not as Python
+    text = plan_to_json(plan)
+    expected = plan_to_dict(plan)
+    assert json.loads(text) == json.loads(json.dumps(expected))
+    assert list(json.loads(text)) == list(expected)  # key order
+    pose_lines = [line for line in text.splitlines() if line.lstrip().startswith('{"position"')]
+    assert len(pose_lines) == plan.n_poses
+    assert 'odd \\"id\\" \\\\ ü' in pose_lines[0]
+    back = plan_from_dict(json.loads(text))
+    np.testing.assert_allclose(back.positions_world_m, plan.positions_world_m, atol=1e-9)
+    np.testing.assert_allclose(back.t_s, plan.t_s, atol=1e-9)
+
+
 # --- helpers shared by the export tests -------------------------------------------------
 
 

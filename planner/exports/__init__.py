@@ -20,7 +20,6 @@ reference component of the plan's layout (``frame=<component id>``).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from typing import Final
 
@@ -30,7 +29,7 @@ from planner.catalog import FeatureCatalog
 from planner.errors import InputError, Problem
 from planner.exports.frames import WORLD, plan_layout, poses_in_frame
 from planner.model import PipeSpec
-from planner.plan import Plan, plan_to_dict
+from planner.plan import Plan, plan_to_json
 from sniffpath.conventions import transform_points
 
 FORMATS: Final = ("json", "csv", "ros-posearray", "ros-path", "urscript", "glb")
@@ -117,7 +116,7 @@ def export_plan(
     _check_options(fmt, frame, units, base, tool_offset)
     media_type, suffix = MEDIA_TYPES[fmt]
     if fmt == "json":
-        text = json.dumps(plan_to_dict(plan), indent=1, ensure_ascii=False) + "\n"
+        text = plan_to_json(plan)
         return ExportResult(text.encode("utf-8"), media_type, suffix)
 
     poses = poses_in_frame(plan, frame)
