@@ -318,7 +318,9 @@ class _Repairer:
                 site = next(s for s in sites if s.component_id == cid)
                 self.switch.setdefault(cid, (self.key(site), self.results[self.key(site)], self.evaluate(site, trial)))
             return "switch"
-        # Hold still at the pose nearest the worst leak of each site that still fails.
+        # Hold still at the pose nearest the worst leak of each site that still fails. The dwells
+        # are booked only once the whole group is repaired: a later site that gives up drops them.
+        dwells: dict[int, Key] = {}
         for site in sites:
             at_floor = self.evaluate(site, trial)
             if at_floor.worst_sm_kons >= self.target:
@@ -335,7 +337,9 @@ class _Repairer:
                 self._revert(segments)
                 return "gave_up"
             trial = trial.with_dwell(pose, hold)
-            self.dwell_by.setdefault(pose, self.key(site))
+            dwells.setdefault(pose, self.key(site))
+        for pose, key in dwells.items():
+            self.dwell_by.setdefault(pose, key)
         self._mark(segments, sites)
         self.edits = trial
         return "dwell"

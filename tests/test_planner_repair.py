@@ -18,10 +18,11 @@ import pytest
 from planner.catalog import InMemoryCatalog
 from planner.catalog_file import builtin_catalog
 from planner.errors import InputError
-from planner.examples import paper_union
+from planner.examples import electrolyzer, paper_union
 from planner.layout import LayoutFile
 from planner.layout_io import layout_from_data, load_layout
-from planner.pipeline import PlanOptions, plan_layout, prepare
+from planner.leak_ensemble import Site
+from planner.pipeline import PlanOptions, plan_layout, prepare, straight_only
 from planner.plan import Plan, pose_steps
 from planner.repair import PlanEdits, apply_edits, repair_plan
 from planner.verify import VerificationReport, VerifyOptions, verify_plan
@@ -309,3 +310,40 @@ def test_cli_impossible_margin_ends_not_verified_naming_the_features(tmp_path: P
         assert any(w.startswith(f"{f['component_id']} {f['feature_id']}:") and "cannot be repaired" in w for w in warnings)
     bad = run_cli("plan", str(BEND), "--repair-rounds", "0")
     assert bad.code == 2 and "--repair-rounds must be at least 1, got 0" in bad.stderr
+
+
+def test_a_group_whose_later_feature_gives_up_keeps_no_dwell_of_its_earlier_ones(
+    margin: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Dwells found for one feature of a group are dropped with the group when a later feature cannot be repaired.
+
+    (They were once left in the bookkeeping, and writing the repair notes failed on them.)
+    Only dwells can repair here (the floor is above every table speed); in each group the
+    second dwell asked for is refused, as if no hold were long enough.
+    """
+    from planner import repair
+
+    in_group: list[int] = []
+    refused: list[int] = []
+    repair_group, least_hold = repair._Repairer.repair_group, repair._Repairer._least_hold
+
+    def counting_groups(self: repair._Repairer, sites: list[Site], segments: list[int]) -> str:
+        in_group.clear()
+        return repair_group(self, sites, segments)
+
+    def refuse_the_second(self: repair._Repairer, site: Site, edits: PlanEdits, pose: int) -> float | None:
+        in_group.append(pose)
+        if len(in_group) == 2:
+            refused.append(pose)
+            return None
+        return least_hold(self, site, edits, pose)
+
+    monkeypatch.setattr(repair._Repairer, "repair_group", counting_groups)
+    monkeypatch.setattr(repair._Repairer, "_least_hold", refuse_the_second)
+    # Everything straight (no loop alternative to switch to): a tee's sealing circles share one pass.
+    plant = straight_only(layout_from_data(electrolyzer(12, seed=3)))
+    plan = plan_layout(plant, CATALOG, PlanOptions(required_margin=margin, speed_floor_m_s=0.03))
+    assert refused, "no group asked for two dwells: the case is not exercised"
+    assert any("cannot be repaired" in w for w in plan.warnings)
+    dwell_poses = [s.pose_start for s in plan.segments if s.kind == "dwell"]
+    assert len([w for w in plan.warnings if "s dwell at" in w]) <= len(dwell_poses)
