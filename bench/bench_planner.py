@@ -1,6 +1,6 @@
 """Benchmark: plan (and verify) generated electrolyzer plants of growing size.
 
-Run: ``.venv/bin/python bench/bench_planner.py [--sizes 1000 5000 20000] [--verify 5000] [--lkh 1000]``.
+Run: ``.venv/bin/python bench/bench_planner.py [--sizes 1000 5000 20000] [--verify 5000] [--lkh 1000] [--cli 5000]``.
 
 Each size is planned in its own subprocess so its peak memory (max RSS) is its own.
 Prints the stage times the pipeline reports, the end-to-end median of ``--repeat``
@@ -9,7 +9,9 @@ order's transit length at N fittings with an LKH-3 tour (the optional ``elkai``
 package, not a runtime dependency: ``pip install elkai``); with ``--verify N`` it
 times the verification of that plan and, separately, its verify-and-repair
 (:mod:`planner.repair`, the CLI's and API's default): the plan times are planning
-alone (``repair=False``). Figures go to stdout; nothing is asserted.
+alone (``repair=False``); with ``--cli N`` it times the plan command as a user runs
+it (``--no-repair``, layout file in, plan file out). Figures go to stdout; nothing
+is asserted.
 """
 
 from __future__ import annotations
@@ -130,12 +132,38 @@ def _lkh_ratio(n: int) -> dict[str, float] | None:
     }
 
 
+def _cli_seconds(n: int, repeat: int) -> tuple[list[float], int]:
+    """Wall times of ``sniffpath plan LAYOUT --no-repair -o plan.json`` as a user runs it, and the plan file's size.
+
+    From a fresh interpreter: imports, reading and validating the layout file, planning,
+    and writing the sniffpath.plan/1 JSON.
+    """
+    import os
+    import tempfile
+
+    from planner.examples import electrolyzer
+
+    with tempfile.TemporaryDirectory() as tmp:
+        layout, out = Path(tmp) / "layout.json", Path(tmp) / "plan.json"
+        layout.write_text(json.dumps(electrolyzer(n, seed=1)), encoding="utf-8")
+        cmd = [sys.executable, "-c", "import sys; from sniffpath.cli import main; sys.exit(main())"]
+        cmd += ["plan", str(layout), "--no-repair", "-o", str(out)]
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, capture_output=True, check=True, env=env)
+            times.append(time.perf_counter() - t0)
+        return times, out.stat().st_size
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000, 20000])
     ap.add_argument("--repeat", type=int, default=3, help="runs per size for the median (default 3)")
     ap.add_argument("--verify", type=int, default=5000, help="also verify the plan of this size (0: never)")
     ap.add_argument("--lkh", type=int, default=1000, help="compare the order with LKH-3 at this size (0: never)")
+    ap.add_argument("--cli", type=int, default=5000, help="time the plan command end to end at this size (0: never)")
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--child-verify", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -159,6 +187,12 @@ def main() -> int:
         )
         for line in last["stages"]:  # type: ignore[union-attr]
             print(f"          {line}")
+    if args.cli:
+        times, size = _cli_seconds(args.cli, args.repeat)
+        print(
+            f"sniffpath plan --no-repair -o plan.json at {args.cli} fittings (fresh interpreter, layout file in, "
+            f"{size / 1e6:.0f} MB plan file out): median {statistics.median(times):.2f} s ({', '.join(f'{x:.2f}' for x in times)})"
+        )
     if args.lkh:
         ratio = _lkh_ratio(args.lkh)
         if ratio is None:
