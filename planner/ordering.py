@@ -150,6 +150,16 @@ def _nearest_neighbour(start_m: FloatArray, nodes: Sequence[Node]) -> tuple[list
     return order, rev
 
 
+def _single_point(nodes: Sequence[Node]) -> list[bool]:
+    """Per node, whether its two ends coincide (a fitting), as ``np.allclose`` would say, for all nodes at once."""
+    if not nodes:
+        return []
+    a = np.array([nd.end_a_m for nd in nodes], dtype=np.float64).reshape(-1, 3)
+    b = np.array([nd.end_b_m for nd in nodes], dtype=np.float64).reshape(-1, 3)
+    same = np.asarray(np.isclose(a, b).all(axis=1))
+    return [bool(x) for x in same]
+
+
 def _greedy_edges(start_m: FloatArray, nodes: Sequence[Node], neighbours: int = 10) -> tuple[list[int], list[bool]]:
     """Greedy-edge construction: shortest candidate edges first, no endpoint over capacity, no cycle.
 
@@ -174,7 +184,7 @@ def _greedy_edges(start_m: FloatArray, nodes: Sequence[Node], neighbours: int = 
     order_e = np.argsort(cand_d[keep], kind="stable")
     ei, ej = cand_i[keep][order_e], cand_j[keep][order_e]
     # A fitting's single point may take two edges, but they attach to its "a" and "b" ids.
-    is_fit = [bool(np.allclose(nd.end_a_m, nd.end_b_m)) for nd in nodes]
+    is_fit = _single_point(nodes)
     partner: list[int] = [-1] * (2 * n + 1)
     parent = list(range(n + 1))  # fragments by node; the start is node n
 
@@ -435,21 +445,34 @@ def _add_long_range_neighbours(
     start_near += [ends[j] for j in np.atleast_1d(sidx) if ends[j] not in start_near]
 
 
-def _improve(tour: _Tour, neighbours: int = 10, time_budget_s: float = 5.0) -> bool:
-    """2-opt, Or-opt and Or-3opt on neighbour lists with don't-look bits; True if any move was made."""
+def _neighbour_lists(tour: _Tour, neighbours: int = 10) -> tuple[list[list[int]], list[int]]:
+    """Each endpoint's nearest endpoints of other nodes, and the start's: they depend on the points only."""
+    n = tour.n
+    pts = np.array(tour.pts)
+    tree = cKDTree(pts)
+    k = min(neighbours + 1, len(pts))
+    _, idx = tree.query(pts, k=k)
+    near = [[c for c in row if c % n != e % n] for e, row in enumerate(np.atleast_2d(idx).tolist())]
+    _, sidx = tree.query(np.array(tour.start), k=k)
+    return near, np.atleast_1d(sidx).tolist()
+
+
+def _improve(
+    tour: _Tour, neighbours: int = 10, time_budget_s: float = 5.0, lists: tuple[list[list[int]], list[int]] | None = None
+) -> bool:
+    """2-opt, Or-opt and Or-3opt on neighbour lists with don't-look bits; True if any move was made.
+
+    ``lists``: :func:`_neighbour_lists` computed beforehand (rounds of one solve share them).
+    """
     import time
     from collections import deque
 
     n = tour.n
     if n < 2:
         return False
-    pts = np.array(tour.pts)
-    tree = cKDTree(pts)
-    k = min(neighbours + 1, len(pts))
-    _, idx = tree.query(pts, k=k)
-    near = [[int(c) for c in row if c % n != e % n] for e, row in enumerate(np.atleast_2d(idx))]
-    _, sidx = tree.query(np.array(tour.start), k=k)
-    start_near = [int(c) for c in np.atleast_1d(sidx)]
+    base_near, base_start_near = lists or _neighbour_lists(tour, neighbours)
+    # Each round adds its own long-range candidates (the entries are replaced, not extended in place).
+    near, start_near = list(base_near), list(base_start_near)
     _add_long_range_neighbours(tour, near, start_near)
     queue = deque(range(n))
     queued = [True] * n
@@ -546,12 +569,13 @@ def _solve(start_m: FloatArray, nodes: Sequence[Node], time_budget_s: float = 5.
     order, rev = _greedy_edges(start_m, nodes)
     tour = _Tour(start_m, order, rev, nodes)
     deadline = time.perf_counter() + time_budget_s
+    lists = _neighbour_lists(tour) if tour.n >= 2 else None
     # Each round rebuilds the long-range candidates from the current long jumps.
     for _ in range(30):
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             break
-        moved = _improve(tour, time_budget_s=remaining)
+        moved = _improve(tour, time_budget_s=remaining, lists=lists)
         split = _best_split(tour)
         if not moved and not split:
             break
@@ -571,7 +595,7 @@ def _solve_with_chains(
     start_m: FloatArray, nodes: Sequence[Node], links: Sequence[Link], time_budget_s: float = 3.0
 ) -> list[Visit]:
     """Solve over chains of joined components (each a node with two ends), then expand the chains."""
-    groups = chains([bool(np.allclose(nd.end_a_m, nd.end_b_m)) for nd in nodes], links)
+    groups = chains(_single_point(nodes), links)
 
     def ends(k: int, at_b: bool) -> tuple[FloatArray, FloatArray]:
         nd = nodes[k]
