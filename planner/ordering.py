@@ -298,6 +298,7 @@ def _two_opt(t: _Tour, i: int, near: list[list[int]], start_near: list[int]) -> 
 def _or_opt(t: _Tour, i: int, near: list[list[int]]) -> tuple[int, int] | None:
     """Move the block starting at position i (1..MAX_BLOCK nodes) next to a neighbour, either way round."""
     n = t.n
+    pos, order, rev, pts, dist = t.pos, t.order, t.rev, t.pts, math.dist  # t.role, t.entry, t.exit inlined below
     for length in range(1, MAX_BLOCK + 1):
         j = i + length - 1
         if j >= n:
@@ -308,7 +309,8 @@ def _or_opt(t: _Tour, i: int, near: list[list[int]]) -> tuple[int, int] | None:
         ends = ((b, near[t.order[i] + (n if t.rev[i] else 0)], True), (e, near[t.order[j] + (0 if t.rev[j] else n)], False))
         for _point, cands, near_entry in ends:
             for c in cands:
-                q, is_entry = t.role(c)
+                q = pos[c % n]
+                is_entry = (c >= n) == rev[q]
                 # The insertion edge is (exit(g), entry(g + 1)).
                 if near_entry:
                     g, flip = (q, False) if not is_entry else (q - 1, True)
@@ -316,10 +318,10 @@ def _or_opt(t: _Tour, i: int, near: list[list[int]]) -> tuple[int, int] | None:
                     g, flip = (q - 1, False) if is_entry else (q, True)
                 if i - 1 <= g <= j:
                     continue
-                g_out = t.exit(g)
-                g_in = t.entry(g + 1) if g + 1 < n else None
+                g_out = t.start if g < 0 else pts[order[g]] if rev[g] else pts[order[g] + n]
+                g_in = None if g + 1 >= n else pts[order[g + 1] + n] if rev[g + 1] else pts[order[g + 1]]
                 first, last = (e, b) if flip else (b, e)
-                cost = math.dist(g_out, first) + (math.dist(last, g_in) - math.dist(g_out, g_in) if g_in is not None else 0.0)
+                cost = dist(g_out, first) + (dist(last, g_in) - dist(g_out, g_in) if g_in is not None else 0.0)
                 if cost - gain < -_EPS:
                     t.move_block(i, length, g, flip)
                     return min(i, g), max(j, g + 1)
@@ -345,17 +347,19 @@ def _segment_insertion(t: _Tour, i: int, near: list[list[int]], start_near: list
     starts: list[tuple[int, tuple[float, ...], float, float, float]] = []
     ends: list[tuple[int, tuple[float, ...] | None, float, float, float]] = []
     seen: list[tuple[bool, int]] = []  # (is an entry, index in starts or ends), in candidate order
+    # (t.role, t.entry and t.exit inlined: this loop is most of the order's time)
+    pos, order, rev, pts, dist = t.pos, t.order, t.rev, t.pts, math.dist
     for cand in dict.fromkeys(near_a + near_b):
-        p, is_entry = t.role(cand)
-        pt = t.pts[cand]
-        if is_entry:
-            before = t.exit(p - 1)
+        p = pos[cand % n]
+        pt = pts[cand]
+        if (cand >= n) == rev[p]:  # an entry
+            before = t.start if p == 0 else pts[order[p - 1]] if rev[p - 1] else pts[order[p - 1] + n]
             seen.append((True, len(starts)))
-            starts.append((p, before, math.dist(before, pt), math.dist(A, pt), math.dist(pt, B)))
+            starts.append((p, before, dist(before, pt), dist(A, pt), dist(pt, B)))
         else:
-            after = t.entry(p + 1) if p + 1 < n else None
+            after = None if p + 1 >= n else pts[order[p + 1] + n] if rev[p + 1] else pts[order[p + 1]]
             seen.append((False, len(ends)))
-            ends.append((p, after, math.dist(pt, after) if after else 0.0, math.dist(A, pt), math.dist(pt, B)))
+            ends.append((p, after, dist(pt, after) if after else 0.0, dist(A, pt), dist(pt, B)))
     for is_entry, k in seen:
         # From an entry: A -> entry(q) ... exit(r) -> B; from an exit, the segment reversed.
         for other in range(len(ends) if is_entry else len(starts)):
