@@ -10,7 +10,7 @@ the catalog in the component frame and are mapped with ``T_world_component``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -210,6 +210,9 @@ def build_world(layout: Layout, catalog: FeatureCatalog) -> WorldLayout:
     orientations: dict[str, Orientation] = {}
     bodies: dict[str, tuple[Cylinder, ...]] = {}
     types: dict[str, FittingType] = {}
+    # Fittings of one type at one orientation differ only by where they are: their
+    # features and bodies are placed once (at the origin) and moved to each.
+    placed: dict[tuple[str, bytes], tuple[list[WorldFeature], tuple[Cylinder, ...]]] = {}
     for c in layout.components:
         if isinstance(c, PipeSpec):
             runs[c.id] = pipe_runs(c)
@@ -218,7 +221,20 @@ def build_world(layout: Layout, catalog: FeatureCatalog) -> WorldLayout:
             ft = types.get(c.fitting_type) or catalog.fitting_type(c.fitting_type)
             assert ft is not None, f"unknown fitting type {c.fitting_type!r}; call check_fitting_types first"
             types[c.fitting_type] = ft
-            features[c.id] = world_features(c, ft)
+            key = (c.fitting_type, c.T_world_component[:3, :3].tobytes())
+            if key not in placed:
+                at_origin = replace(c, T_world_component=_rotation_only(c.T_world_component))
+                placed[key] = (world_features(at_origin, ft), fitting_body(at_origin, ft))
+            feats, body = placed[key]
+            t = c.T_world_component[:3, 3]
+            features[c.id] = [replace(f, component_id=c.id, centre_world_m=f.centre_world_m + t) for f in feats]
             orientations[c.id] = fitting_orientation(c)
-            bodies[c.id] = fitting_body(c, ft)
+            bodies[c.id] = tuple(Cylinder(b.start_m + t, b.end_m + t, b.radius_m) for b in body)
     return WorldLayout(layout, runs, features, orientations, bodies, types)
+
+
+def _rotation_only(T: FloatArray) -> FloatArray:
+    """``T`` ``(4, 4)`` without its translation."""
+    R = np.array(T, dtype=np.float64)
+    R[:3, 3] = 0.0
+    return R
