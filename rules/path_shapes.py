@@ -1,14 +1,19 @@
 """The path geometries the rules prescribe, as pure functions of a few numbers.
 
 - straight: a line at a stand-off, the probe along the surface normal;
-- plunging: along a pipe, the tip repeatedly dips into the near-surface zone and
-  back out — the study's plunging path is about 13 % longer than the straight line
-  (paper Sec. res:eval), which fixes the dip depth for a given wavelength. This is
-  the paper's "laterally plunging path" on a vertical pipe: the probe, held
-  laterally (horizontal, at the axis), "repeatedly enters the high-concentration
-  region near the surface" (Sec. res:dynamic:vertical) — a radial in-and-out
-  motion, not a swing round the pipe at constant radius (which would stay in the
-  near zone all along and so would not "repeatedly enter" it).
+- plunging: along a pipe, the tip runs at the straight scan's stand-off and
+  repeatedly dips into the near-surface zone and back out. This is the paper's
+  "laterally plunging path" on a vertical pipe: the probe, held laterally
+  (horizontal, at the axis), "repeatedly enters the high-concentration region near
+  the surface" (Sec. res:dynamic:vertical) — a radial in-and-out motion, not a
+  swing round the pipe at constant radius (which would stay in the near zone all
+  along and so would not "repeatedly enter" it). The dip runs from the straight
+  scan's line (5 mm) into the near zone (2 mm) — :data:`PLUNGING_DEPTH_M` — so the
+  path is the straight scan *plus* the near zone, never farther out than the
+  straight line; the study's plunging path is about 13 % longer than the straight
+  line (paper Sec. res:eval), which then fixes the wavelength (≈ 12.5 mm). (Until
+  this round the wavelength was set, 40 mm, and the 13 % fixed a 10 mm depth: the
+  tip swung out to 12 mm, beyond the straight scan, for most of the path.)
   ``simulator.paper_cases`` builds the paper's rows with these same functions;
 - plunging loop: round a sealing circle in its plane, the tip dipping toward the
   joint on several lobes — about 90 mm per sealing point on the study's fitting.
@@ -29,8 +34,11 @@ from sniffpath.conventions import FloatArray, any_perpendicular
 
 PLUNGING_LENGTH_FACTOR: Final = 1.13
 """Plunging path length over the straight line (paper Sec. res:eval: 'about 13 percent longer')."""
-PLUNGING_WAVELENGTH_M: Final = 0.04
-"""Axial distance between two dips of the plunging path."""
+PLUNGING_DEPTH_M: Final = 0.003
+"""Radial depth of a dip: from the straight scan's stand-off (5 mm) into the near-surface zone (2 mm), the planner's
+``straight_standoff_m - standoff_m`` (planner.generation.GenerationOptions; a test checks it)."""
+PLUNGING_POSES_PER_PERIOD: Final = 8
+"""A plunging path has at least this many poses per dip period, whatever the spacing asked for (every dip is a pose)."""
 LOOP_LENGTH_PER_POINT_M: Final = 0.09
 """Plunging loop length per sealing point (paper Sec. res:eval: '90 mm per sealing point')."""
 LOOP_LOBES: Final = 4
@@ -54,6 +62,16 @@ def _wave_length_factor(depth_m: float, wavelength_m: float) -> float:
     s = np.linspace(0.0, wavelength_m, 801)
     d = 0.5 * depth_m * (1.0 - np.cos(2 * np.pi * s / wavelength_m))
     return float(np.hypot(np.diff(s), np.diff(d)).sum() / wavelength_m)
+
+
+@functools.lru_cache(maxsize=64)
+def plunge_wavelength_m(depth_m: float = PLUNGING_DEPTH_M, length_factor: float = PLUNGING_LENGTH_FACTOR) -> float:
+    """Wavelength at which dips of ``depth_m`` make the plunging path ``length_factor`` times the straight line."""
+    return float(brentq(lambda lam: _wave_length_factor(depth_m, lam) - length_factor, depth_m, 1000 * depth_m))
+
+
+PLUNGING_WAVELENGTH_M: Final = plunge_wavelength_m()
+"""Axial distance between two dips of the plunging path (≈ 12.5 mm): the 13 % extra length at :data:`PLUNGING_DEPTH_M`."""
 
 
 @functools.lru_cache(maxsize=64)
@@ -108,8 +126,8 @@ def plunging_polyline(
     periods = max(1, round(length / wavelength_m))
     lam = length / periods
     depth = plunge_depth_m(wavelength_m, length_factor) * lam / wavelength_m
-    n = max(2, int(np.ceil(length * length_factor / spacing_m)) + 1)
-    s = np.linspace(0.0, length, n)
+    per_period = max(PLUNGING_POSES_PER_PERIOD, int(np.ceil(lam * length_factor / spacing_m)))
+    s = np.linspace(0.0, length, periods * per_period + 1)
     k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
     tangent = seg[k] / seg_len[k][:, None]
     axis_pts = points_m[k] + tangent * (s - cum[k])[:, None]

@@ -10,9 +10,10 @@ fixed here and documented in docs/physics.md):
   *far* side (-y), facing away from the leak (paper Sec. res:dynamic:vertical),
   from 100 mm below to 150 mm above the leak, upward, probe at the axis.
   Straight: 5 mm stand-off. Plunging ("laterally plunging"):
-  :func:`rules.path_shapes.plunging_line` on the same side — the tip dips radially
-  into the near-surface zone (2 mm) and backs off on a ~40 mm wavelength, 13 %
-  longer than the straight line (paper Sec. res:eval).
+  :func:`rules.path_shapes.plunging_line` on the same side — the tip runs at the
+  straight scan's 5 mm and dips radially into the near-surface zone (2 mm) and out
+  again on a ~12.5 mm wavelength, 13 % longer than the straight line (paper Sec.
+  res:eval).
 - **horizontal pipe** — 1 mm hole at 0, 90 and 180° from the upward vertical
   (paper Sec. res:dynamic:orientation: the outflow direction is a further variable
   of these passes), pooled in one row; straight scan along the top zenith at 5 mm
@@ -27,7 +28,17 @@ fixed here and documented in docs/physics.md):
   Plunging loop: :func:`rules.path_shapes.plunging_loop`, about 90 mm per sealing
   point (paper Sec. res:eval), once round the tube transition at 2 mm stand-off,
   3.5 mm outside the nut face (where the planner puts it so the probe rod clears
-  the nut), entered from and left toward 60 mm away.
+  the nut), entered from and left toward 60 mm away on a horizontal line from the
+  -y side (not from above, through the plume rising off the nut).
+
+The measurement protocol (paper Sec. methods:protocols: "each path was extended by
+start and end segments outside the leak influence"): every path starts where the
+leak's field is nil, and ends with the probe backing off :data:`END_BACKOFF_M`
+(30 mm) along its axis, at the pass speed, so the sensor's tail (delay + 5 tau,
+during which :mod:`simulator.passes` holds the probe at the last pose) settles on
+clean air. ``planner.verify`` does the same by taking the probe out of the field
+after a component's last pose, and :func:`rules.velocity.retained_fraction_profile`
+by feeding zero input after the profile.
 """
 
 from __future__ import annotations
@@ -59,6 +70,12 @@ TRANSITION_RADIUS_M: Final = 3.4e-3
 LOOP_AXIAL_SHIFT_M: Final = 0.0035
 """The loop's plane off the nut face: probe radius 3 mm + 0.5 mm, the planner's first collision-free shift."""
 PATH_SPACING_M: Final = 0.001
+END_BACKOFF_M: Final = 0.03
+"""The end segment (paper Sec. methods:protocols: 'each path was extended by start and end segments outside the leak
+influence'): after the last pose the probe backs off this far along its axis, away from the surface, at the pass
+speed, so the sensor's tail (delay + 5 tau) settles on clean air instead of holding the probe at the last pose."""
+APPROACH_M: Final = 0.06
+"""A loop is entered from and left toward this far out, on a horizontal line (out of the rising plume)."""
 HORIZONTAL_PIPE_OUTFLOWS_DEG: Final = (0.0, 90.0, 180.0)
 """Outflow angles from the upward vertical of the horizontal-pipe hole (paper Sec. res:dynamic:orientation)."""
 RATE_MLN_MIN: Final = 20.0
@@ -160,6 +177,12 @@ def _outflow(theta_deg: float, up: FloatArray, side: FloatArray) -> FloatArray:
     return np.asarray(math.cos(th) * up + math.sin(th) * side, dtype=np.float64)
 
 
+def _with_end_segment(pos: FloatArray, axes: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The path ``(N, 3)`` with its probe axes ``(N, 3)``, extended by the end segment: :data:`END_BACKOFF_M` back along the last axis."""
+    back, _ = straight_line(pos[-1], pos[-1] - END_BACKOFF_M * axes[-1], axes[-1], PATH_SPACING_M)
+    return np.vstack([pos, back[1:]]), np.vstack([axes, np.tile(axes[-1], (len(back) - 1, 1))])
+
+
 def build_case(topology: str, path: str, probe: str, rate_mln_min: float = RATE_MLN_MIN) -> PaperCase:
     """The configuration of one row (see the module docstring for what each is).
 
@@ -183,7 +206,7 @@ def build_case(topology: str, path: str, probe: str, rate_mln_min: float = RATE_
                 else f"plunging (rules.path_shapes.plunging_line): radial dips to {PLUNGE_NEAR_STANDOFF_M * 1e3:g} mm"
             )
         )
-        return PaperCase(topology, path, probe, (leak,), pos, axes, setup)
+        return PaperCase(topology, path, probe, (leak,), *_with_end_segment(pos, axes), setup)
     if topology == "horizontal_pipe":
         body = pipe_body(X)
         sets = tuple(
@@ -198,7 +221,7 @@ def build_case(topology: str, path: str, probe: str, rate_mln_min: float = RATE_
             f"at {STRAIGHT_STANDOFF_M * 1e3:g} mm, ±100 mm; "
             + ("probe pointing down" if probe == "vertical" else "probe horizontal across the pipe (-y, away from the 90° hole)")
         )
-        return PaperCase(topology, path, probe, sets[1], pos, axes, setup, sets)
+        return PaperCase(topology, path, probe, sets[1], *_with_end_segment(pos, axes), setup, sets)
     if topology in ("horizontal_fitting", "vertical_fitting"):
         axis = X if topology == "horizontal_fitting" else Z
         outflow = -Z if topology == "horizontal_fitting" else Y
@@ -212,14 +235,18 @@ def build_case(topology: str, path: str, probe: str, rate_mln_min: float = RATE_
             setup = "gap at nut a (0.7 tube transition / 0.3 body joint), dominant outflow " + (
                 "down; straight pass above the nut" if topology == "horizontal_fitting" else "+y; straight line on the -y side"
             )
+            pos, axes = _with_end_segment(pos, axes)
         else:
             centre = -(NUT_FACE_M + LOOP_AXIAL_SHIFT_M) * axis
-            loop, loop_axes = plunging_loop(centre, axis, TRANSITION_RADIUS_M + PLUNGE_NEAR_STANDOFF_M, PATH_SPACING_M, side)
+            # Entered and left radially on a horizontal line from the -y side (the scan side of the vertical
+            # fitting): from above, the approach and the leave would run through the plume rising off the nut.
+            entry = -Y
+            loop, loop_axes = plunging_loop(centre, axis, TRANSITION_RADIUS_M + PLUNGE_NEAR_STANDOFF_M, PATH_SPACING_M, entry)
             loop, loop_axes = np.vstack([loop, loop[:1]]), np.vstack([loop_axes, loop_axes[:1]])  # close the loop
-            approach, _ = straight_line(loop[0] + 0.06 * side, loop[0], -side, PATH_SPACING_M)
-            leave, _ = straight_line(loop[-1], loop[-1] + 0.06 * side, -side, PATH_SPACING_M)
+            approach, _ = straight_line(loop[0] + APPROACH_M * entry, loop[0], -entry, PATH_SPACING_M)
+            leave, _ = straight_line(loop[-1], loop[-1] + APPROACH_M * entry, -entry, PATH_SPACING_M)
             pos = np.vstack([approach[:-1], loop, leave[1:]])
-            axes = np.vstack([np.tile(-side, (len(approach) - 1, 1)), loop_axes, np.tile(-side, (len(leave) - 1, 1))])
+            axes = np.vstack([np.tile(-entry, (len(approach) - 1, 1)), loop_axes, np.tile(-entry, (len(leave) - 1, 1))])
             setup = (
                 "gap at nut a, dominant outflow "
                 + ("down" if topology == "horizontal_fitting" else "+y")
