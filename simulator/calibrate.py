@@ -4,7 +4,8 @@ Fitted to, and only to:
 
 1. the 10 mm/s rows of paper Table res:eval — mean registered peak AND scatter
    (sigma over repetitions), XXS-H2 cell, 20 mln/min, the setups of
-   :mod:`simulator.paper_cases` (:func:`simulator.paper_cases.run_case`);
+   :mod:`simulator.paper_cases` (:func:`simulator.paper_cases.run_case`), whose
+   passes start and end outside the leak's influence (paper Sec. methods:protocols);
 2. the static-map statements of paper Sec. res:static, as :mod:`simulator.statics`
    evaluates them (:data:`simulator.statics.STATEMENTS`), except the mass
    spectrometer's 0.25 cm stand-off (reported only);
@@ -113,7 +114,12 @@ layer width, with the slit spreads as band residuals, reached cost 19.0 but left
 and moved the fitting's loop row out of the paper's scatter; not kept.) The lazy source cloud's ``lazy_cloud``
 starts at 30, from a scan of the slit spreads and the 10 mm/s rows (10, 30, 100, 300) with the rest here; the jet's
 ``jet_pool_froude`` at 60, from a scan of the statics and the 10 mm/s rows (30, 45, 60, 80, 100: the 100 mln/min jet
-height meets < 2 cm from 45 to 80; at 30 the plunging row jumps to 1,158 ppm, see docs/physics.md)."""
+height meets < 2 cm from 45 to 80; at 30 the plunging row jumps to 1,158 ppm, see docs/physics.md). The
+committed ``calibration.json`` was fitted (``--powell --max-evaluations 180``, with ``intensity_free`` free) before
+the paper cases followed the measurement protocol and before the plunging line's new reading; on today's cases it
+scores 28.8. Rerunning ``--powell --max-evaluations 400`` from here now gives the protocol refit of docs/physics.md
+(Powell converges after 330 evaluations, cost 9.77, every allowed target met), which is not committed: it makes one
+planner repair test miss its margin by 0.02 % (docs/physics.md, Known gaps (c))."""
 POWELL = (
     "sample_offset_fraction",
     "rise_speed_m_s",
@@ -122,12 +128,15 @@ POWELL = (
     "wrap_m",
     "wrap_length_m",
     "sigma0_m",
-    "intensity_free",
     "intensity_attached",
     "lazy_cloud",
     "jet_pool_froude",
 )
-"""Parameters the derivative-free refinement (``--powell``) moves; the rest stay at :data:`START`."""
+"""Parameters the derivative-free refinement (``--powell``) moves; the rest stay at :data:`START`.
+
+``intensity_free`` stays at START (0.2): freed, Powell doubles it (0.39) for the vertical fitting's sigma, which
+overshoots the horizontal pipe's (69 against 53 ppm) and makes the planner's verification slow every horizontal
+pipe below the table speed (docs/physics.md, Calibration)."""
 REPETITIONS = 40
 SEED = 20240601
 MS_NEGLIGIBLE_RETAINED = 0.95
@@ -270,7 +279,9 @@ def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) 
     data = {
         "format": "sniffpath.calibration/2",
         "fitted_to": [
-            "paper Table res:eval, 10 mm/s rows: mean registered peak and sigma (XXS-H2, 20 mln/min)",
+            "paper Table res:eval, 10 mm/s rows: mean registered peak and sigma (XXS-H2, 20 mln/min), the passes "
+            "following the measurement protocol (Sec. methods:protocols: start and end segments outside the leak "
+            "influence; simulator.paper_cases)",
             "paper Sec. res:static: the statements of simulator.statics.STATEMENTS (zenith detects every outflow "
             "direction of hole and slit; sideways field off the top; vertical-pipe hole cloud at 20 and jet at "
             "100 mln/min; slit radial spread 1 cm -> 2.5-3 cm; fittings high within 2 cm; MS stand-off 0.25 cm)",
