@@ -385,7 +385,7 @@ class ObstacleIndex:
         offsets, radii = probe.broad_chain_m()
         if radii.max(initial=0.0) + probe.clearance_m > self.PAD_M:
             return self.rod_clearance_m(tips, dirs, probe) < probe.clearance_m  # broad spheres beyond exact range
-        overlaps = probe.broad_overlaps().astype(np.uint8)
+        overlaps = probe.broad_overlaps()
         e_off, e_rad = probe.sample_offsets_m(), probe.sample_radii_m()
         n_sph = len(e_off)
 
@@ -398,7 +398,7 @@ class ObstacleIndex:
             unsure = np.flatnonzero(unsure_sphere.any(axis=1))
             if len(unsure) == 0:
                 return hit
-            rows, cols = np.nonzero((unsure_sphere[unsure].astype(np.uint8) @ overlaps) > 0)  # sorted by pose
+            rows, cols = np.nonzero(unsure_sphere[unsure] @ overlaps)  # boolean matmul: any overlap; sorted by pose
             tu, du = t[unsure], d[unsure]
             on_rod = cols < n_sph
             pts = np.empty((len(rows), 3))
