@@ -183,9 +183,8 @@ class _Assembler:
                 _Run(s.positions_m, s.pointing, v, 0.0, s.component_id, s.feature_id, s.topology, s.kind, s.feature_of_pose)
             )
             return
-        cut = len(s.positions_m) if dwell_pose is None else dwell_pose + 1
-        parts = [(0, cut)] + ([] if dwell_pose is None else [(cut, len(s.positions_m))])
-        for n_part, (i0, i1) in enumerate(parts):
+        cut = dwell_pose + 1
+        for n_part, (i0, i1) in enumerate([(0, cut), (cut, len(s.positions_m))]):
             if i1 > i0:
                 self.runs.append(
                     _Run(
@@ -200,7 +199,7 @@ class _Assembler:
                         s.feature_of_pose[i0:i1],
                     )
                 )
-            if n_part == 0 and dwell_pose is not None:
+            if n_part == 0:
                 k = dwell_pose
                 self.runs.append(
                     _Run(
