@@ -264,16 +264,28 @@ class _Repairer:
         return [s for s in self.sites if self.results[self.key(s)].worst_sm_kons < req and self.key(s) not in self.gave_up]
 
     def groups(self, failing: list[Site]) -> list[tuple[list[Site], list[int]]]:
-        """Failing sites joined where they share an inspecting segment, with the union of their segments."""
-        groups: list[tuple[list[Site], set[int]]] = []
+        """Failing sites joined where they share an inspecting segment, with the union of their segments.
+
+        A fitting's sites are also joined with each other: each is evaluated over all of
+        the fitting's inspection poses, so slowing one loop moves its neighbours' margins,
+        and repaired one by one they can keep undoing each other until the rounds run out.
+        """
+        groups: list[tuple[list[Site], set[int], set[str]]] = []
         for site in failing:
             own = self.own.get(site.component_id, [])
             segs = set(inspecting_segments(self.plan, site, site.component_id in self.pipes, own))
-            joined = [g for g in groups if g[1] & segs]
+            fittings = set() if site.component_id in self.pipes else {site.component_id}
+            joined = [g for g in groups if g[1] & segs or g[2] & fittings]
             for g in joined:
                 groups.remove(g)
-            groups.append(([*(s for g in joined for s in g[0]), site], segs.union(*(g[1] for g in joined))))
-        return [(sites, sorted(segs)) for sites, segs in groups]
+            groups.append(
+                (
+                    [*(s for g in joined for s in g[0]), site],
+                    segs.union(*(g[1] for g in joined)),
+                    fittings.union(*(g[2] for g in joined)),
+                )
+            )
+        return [(sites, sorted(segs)) for sites, segs, _ in groups]
 
     def repair_group(self, sites: list[Site], segments: list[int]) -> str:
         """Slow the group's segments, else ask for loops or add dwells; returns 'slowed', 'switch', 'dwell' or 'gave_up'."""

@@ -347,3 +347,23 @@ def test_a_group_whose_later_feature_gives_up_keeps_no_dwell_of_its_earlier_ones
     assert any("cannot be repaired" in w for w in plan.warnings)
     dwell_poses = [s.pose_start for s in plan.segments if s.kind == "dwell"]
     assert len([w for w in plan.warnings if "s dwell at" in w]) <= len(dwell_poses)
+
+
+def test_a_fittings_failing_features_are_repaired_as_one_group() -> None:
+    """Each feature of a fitting is evaluated over all of its loops, so its features are repaired together;
+    pipe runs, each evaluated over its own run, stay apart."""
+    from planner import repair
+
+    layout_file = _union("plunging")
+    plan = plan_layout(layout_file, CATALOG, PlanOptions(repair=False))
+    layout, world = prepare(layout_file, CATALOG)
+    repairer = repair._Repairer(plan, layout, world, CATALOG, PlanOptions())
+    groups = repairer.groups(repairer.sites)
+    union = [g for g in groups if any(s.component_id == "union" for s in g[0])]
+    assert len(union) == 1
+    sites, segments = union[0]
+    assert {s.feature_id for s in sites} == {f.feature_id for f in world.features["union"]}
+    loops = {s.index for s in plan.segments if s.component_id == "union" and s.kind == "loop"}
+    assert len(loops) > 1 and loops <= set(segments)
+    pipes = [g for g in groups if all(s.component_id != "union" for s in g[0])]
+    assert len(pipes) == len(layout.pipes)  # one group per pipe run here
