@@ -340,23 +340,10 @@ class ObstacleIndex:
     POSE_BLOCK = 2_048
     """Poses per block in rod queries: each block's sphere centres are built and measured while they are in cache (see BLOCK)."""
 
-    def _chain_gap_m(
-        self, tips: FloatArray, dirs: FloatArray, offsets: FloatArray, radii: FloatArray, rim_of: ProbeBody | None
-    ) -> FloatArray:
-        """Smallest gap ``(P,)`` of a sphere chain (``offsets``/``radii`` ``(S,)``) and, if given, the probe's end-face rim."""
-
-        def block(i: int) -> FloatArray:
-            t, d = tips[i : i + self.POSE_BLOCK], dirs[i : i + self.POSE_BLOCK]
-            centres = t[:, None, :] + offsets[None, :, None] * d[:, None, :]
-            gap = (self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]).min(
-                axis=1, initial=np.inf
-            )
-            if rim_of is None:
-                return gap
-            rim = tip_rim_points(t, d, rim_of, rim_of.RIM_POINTS)
-            return np.minimum(gap, self._clearance_block(rim.reshape(-1, 3), None).reshape(len(t), -1).min(axis=1))
-
-        return _in_blocks(len(tips), self.POSE_BLOCK, block)
+    def _sphere_gaps_m(self, t: FloatArray, d: FloatArray, offsets: FloatArray, radii: FloatArray) -> FloatArray:
+        """Gap ``(P, S)`` of each sphere of a chain (``offsets``/``radii`` ``(S,)``) along one block of P poses."""
+        centres = t[:, None, :] + offsets[None, :, None] * d[:, None, :]
+        return self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]
 
     def rod_clearance_m(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> FloatArray:
         """Smallest gap ``(P,)`` between the probe rod and any solid or plane, for P poses.
@@ -368,7 +355,15 @@ class ObstacleIndex:
         """
         tips = np.asarray(tips_m, dtype=np.float64).reshape(-1, 3)
         dirs = np.asarray(handle_dirs, dtype=np.float64).reshape(-1, 3)
-        return self._chain_gap_m(tips, dirs, probe.sample_offsets_m(), probe.sample_radii_m(), probe)
+        offsets, radii = probe.sample_offsets_m(), probe.sample_radii_m()
+
+        def block(i: int) -> FloatArray:
+            t, d = tips[i : i + self.POSE_BLOCK], dirs[i : i + self.POSE_BLOCK]
+            gap = self._sphere_gaps_m(t, d, offsets, radii).min(axis=1, initial=np.inf)
+            rim = tip_rim_points(t, d, probe, probe.RIM_POINTS)
+            return np.minimum(gap, self._clearance_block(rim.reshape(-1, 3), None).reshape(len(t), -1).min(axis=1))
+
+        return _in_blocks(len(tips), self.POSE_BLOCK, block)
 
     def rod_collides(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> np.ndarray:
         """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane.
@@ -391,9 +386,7 @@ class ObstacleIndex:
 
         def block(i: int) -> np.ndarray:
             t, d = tips[i : i + self.POSE_BLOCK], dirs[i : i + self.POSE_BLOCK]
-            centres = t[:, None, :] + offsets[None, :, None] * d[:, None, :]
-            gap = self._clearance_block(centres.reshape(-1, 3), None).reshape(len(t), -1) - radii[None, :]
-            unsure_sphere = gap < probe.clearance_m
+            unsure_sphere = self._sphere_gaps_m(t, d, offsets, radii) < probe.clearance_m
             hit = np.zeros(len(t), dtype=bool)
             unsure = np.flatnonzero(unsure_sphere.any(axis=1))
             if len(unsure) == 0:
