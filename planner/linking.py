@@ -71,13 +71,6 @@ class _Costs:
         self._memo[key] = result
         return result
 
-    def sequence(self, here: int, seq: list[int]) -> float:
-        total = 0.0
-        for i in seq:
-            c, _, here = self.entry(here, i)
-            total += c
-        return total
-
     def prefixes(self, here: int, seq: list[int]) -> tuple[list[float], list[int]]:
         """Cost of ``seq[:i]`` and the point it ends at, for i = 0..len(seq)."""
         totals, points, total = [0.0], [here], 0.0
@@ -123,13 +116,13 @@ def order_segments(entry_m: FloatArray, segments: list[PathSegment]) -> list[Pat
         k = min(range(len(options)), key=lambda j: options[j][0])
         here = options[k][2]
         seq.append(remaining.pop(k))
-    best_cost = costs.sequence(start, seq)
+    # A swap at i keeps seq[:i], so a trial is costed from there, and given up once it
+    # reaches the best cost (costs only add up): the same swaps, far fewer lookups.
+    totals, points = costs.prefixes(start, seq)
+    best_cost = totals[-1]
     improved = True
     while improved:
         improved = False
-        # A swap at i keeps seq[:i], so a trial is costed from there, and given up once it
-        # reaches the best cost (costs only add up): the same swaps, far fewer lookups.
-        totals, points = costs.prefixes(start, seq)
         for i in range(len(seq)):
             for j in range(i + 1, len(seq)):
                 trial = seq[:]
