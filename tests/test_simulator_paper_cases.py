@@ -19,20 +19,7 @@ PLUNGING_ROW = ("vertical_pipe", "plunging", "axial")
 
 @pytest.mark.parametrize(
     "key",
-    [
-        pytest.param(
-            k,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="calibration pending: under the protocol the new plunging line reads 558 +- 42 ppm on the "
-                "committed calibration (fitted with the end dwell); the protocol refit (python -m simulator.calibrate "
-                "--powell --max-evaluations 400: 624 +- 51) is not committed, see docs/physics.md 'Known gaps' (c)",
-            ),
-        )
-        if k == PLUNGING_ROW
-        else k
-        for k in sorted(PAPER_10_MM_S)
-    ],
+    sorted(PAPER_10_MM_S),
 )
 def test_10_mm_s_rows_within_the_reported_scatter(key: tuple[str, str, str]) -> None:
     mean_p, sigma_p = PAPER_10_MM_S[key]

@@ -75,15 +75,7 @@ def test_ensemble_shapes_seeds_and_reach() -> None:
     "key",
     [
         ("vertical_pipe", "straight", "axial"),
-        pytest.param(
-            ("vertical_pipe", "plunging", "axial"),
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="the plunging line dips every 12.5 mm through the wall layer's steep gradient, where the 0.5 mm "
-                "trilinear grid (not the default lookup; the planner uses direct) is 2.2 % off on the committed "
-                "calibration (within 2 % on the protocol refit); docs/physics.md 'Known gaps' (c)",
-            ),
-        ),
+        ("vertical_pipe", "plunging", "axial"),
         ("horizontal_pipe", "straight", "vertical"),
         ("horizontal_pipe", "straight", "horizontal"),
         ("horizontal_fitting", "plunging", "vertical"),
