@@ -27,9 +27,13 @@ model's predictions. Also written: the mass spectrometer's *effective* T90,
 inferred from the paper's explicit statement (Sec. rules:model) that the model
 predicts negligible loss up to at least 200 mm/s.
 
-The optimiser is scipy's bounded ``least_squares`` (trust region reflective) in
-log-parameter space from the fixed start :data:`START`, so a rerun reproduces
-``simulator/calibration.json``. One run takes a few minutes on one core.
+Two optimisers, both in log-parameter space from the fixed start :data:`START`: scipy's
+bounded ``least_squares`` (trust region reflective, the default) over every fitted
+parameter, and ``--powell``, a derivative-free bounded Powell search over :data:`POWELL`.
+The committed ``simulator/calibration.json`` comes from
+``python -m simulator.calibrate --powell --max-evaluations 400`` (Powell converges after
+330 evaluations, cost 9.77, about 7 minutes on one core); a rerun reproduces it.
+``--dry-run`` prints the committed file's residuals and cost in a few seconds.
 """
 
 from __future__ import annotations

@@ -14,8 +14,6 @@ from simulator.leaks import Leak
 from simulator.paper_cases import PAPER_10_MM_S, TUBE_RADIUS_M, X, Z, pipe_body, run_case
 from simulator.sensor import ASM_310
 
-PLUNGING_ROW = ("vertical_pipe", "plunging", "axial")
-
 
 @pytest.mark.parametrize(
     "key",
@@ -30,7 +28,8 @@ def test_10_mm_s_rows_within_the_reported_scatter(key: tuple[str, str, str]) -> 
 def test_vertical_pipe_straight_fails_at_30() -> None:
     """Paper Sec. res:dynamic:vertical: at 30 mm/s and 20 mln/min the straight scan fails.
 
-    Met marginally (SM_kons ~0.98; 0.91-1.00 over other seeds): see docs/physics.md 'Known gaps' (a).
+    Met marginally (SM_kons ~0.90; on an earlier calibration 0.91-1.00 over other seeds): see docs/physics.md
+    'Known gaps' (a).
     """
     fast = run_case("vertical_pipe", "straight", "axial", 30.0)
     assert fast.sm_kons < 1.0
@@ -54,8 +53,8 @@ def test_vertical_pipe_straight_loses_margin_with_speed() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="model gap: at 30 mm/s the zenith pass reads 94-119 ppm per direction (downward hole lowest), so some "
-    "passes fall below 100 (they all detect at 10 mm/s); see docs/physics.md 'Known gaps'",
+    reason="model gap: at 30 mm/s the zenith pass reads 94-124 ppm per direction (sideways and downward holes below "
+    "100), so some passes fall below 100 (they all detect at 10 mm/s); see docs/physics.md 'Known gaps'",
 )
 def test_horizontal_pipe_vertical_probe_detects_every_direction_at_30() -> None:
     """Paper Sec. res:dynamic:orientation: the vertical probe detected every combination above 100 ppm."""
