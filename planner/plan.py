@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+import orjson
 
 from planner.errors import InputError, Problem
 from sniffpath.conventions import FloatArray, quats_in_one_hemisphere
@@ -178,46 +179,70 @@ def plan_to_dict(plan: Plan, with_poses: bool = True) -> dict[str, Any]:
     }
 
 
-_POSE_LINE = (
-    '{"position": [%r, %r, %r], "wxyz": [%r, %r, %r, %r], "v_m_s": %r, "t_s": %r, "segment": %d, '
-    '"component_id": %s, "feature_id": %s}'
-)
+_POSE_LINE = '{"position": [%s], "wxyz": [%s], "v_m_s": %s, "t_s": %s, "segment": %d, "component_id": %s, "feature_id": %s}'
+
+
+def _number_rows(a: FloatArray) -> list[str]:
+    """Each row of ``a`` ``(N, k)`` or element of ``a`` ``(N,)`` as JSON number text (``"x, y, z"``; no brackets).
+
+    orjson writes the numbers (shortest round-trip form, as ``repr``) straight from
+    the array in native code; the one string is then cut into rows. Finite values only
+    (orjson writes nan and inf as null).
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if len(a) == 0:
+        return []
+    text = orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY).decode("ascii")
+    if a.ndim == 1:
+        return text[1:-1].split(",")
+    return text[2:-2].replace(",", ", ").split("], [")
 
 
 def plan_to_json(plan: Plan) -> str:
     """``plan_to_dict(plan)`` as JSON text: one line per pose, segment and order step.
 
-    The same JSON (values and key order) as ``json.dumps(plan_to_dict(plan))``, written
-    about ten times faster than the indented dump (400,000 poses: 15 s -> 2 s): each pose
-    is formatted straight from its columns (``%r`` is JSON's float form), and ids are
-    escaped once each.
+    The same JSON values and key order as ``json.dumps(plan_to_dict(plan))`` (numbers
+    may be spelt differently, ``1e-5`` for ``1e-05``), written about twenty times
+    faster than the indented dump (565,000 poses: 1 s, not 20): pose numbers are
+    formatted from the arrays by :func:`_number_rows`, not one Python float at a time,
+    and ids are escaped once each.
     """
     encode = json.JSONEncoder(ensure_ascii=False).encode
     doc = plan_to_dict(plan, with_poses=False)
-    escaped: dict[str | None, str] = {}
-
-    def text_of(x: str | None) -> str:
-        out = escaped.get(x)
-        if out is None:
-            out = escaped[x] = encode(x)
-        return out
-
-    columns = _pose_columns(plan)
-    finite = all(np.isfinite(a).all() for a in (plan.positions_world_m, plan.wxyz, plan.v_m_s, plan.t_s))
-    pose_lines = (
-        [_POSE_LINE % (*p, *w, v, t, k, text_of(c), text_of(f)) for p, w, v, t, k, c, f in zip(*columns, strict=True)]
-        if finite  # %r writes inf and nan as Python does; the encoder's spelling is kept for those
-        else [encode(pose) for pose in plan_to_dict(plan)["poses"]]
-    )
+    columns = (plan.positions_world_m, plan.wxyz, plan.v_m_s, plan.t_s)
+    if all(np.isfinite(a).all() for a in columns):
+        q = quats_in_one_hemisphere(plan.wxyz) if plan.n_poses else plan.wxyz
+        numbers = [_number_rows(np.round(a, 9)) for a in (plan.positions_world_m.reshape(-1, 3), q.reshape(-1, 4))]
+        numbers += [_number_rows(np.round(a, 9)) for a in (plan.v_m_s, plan.t_s)]
+        escaped = {x: encode(x) for x in {*plan.component_of_pose, *plan.feature_of_pose}}
+        ids = [list(map(escaped.__getitem__, plan.component_of_pose)), list(map(escaped.__getitem__, plan.feature_of_pose))]
+        segment = np.asarray(plan.segment_of_pose, dtype=np.int64).tolist()
+        pose_lines = [_POSE_LINE % row for row in zip(*numbers, segment, *ids, strict=True)]
+    else:  # the encoder's spelling of inf and nan is kept for those
+        pose_lines = [encode(pose) for pose in plan_to_dict(plan)["poses"]]
+    # orjson writes inf and nan as null: the standard encoder takes a plan that has them.
+    compact = _compact if _finite_segments_and_order(plan) else encode
     parts = []
     for key, value in doc.items():
-        lines = pose_lines if key == "poses" else [encode(x) for x in value] if key in ("order", "segments", "warnings") else None
+        lines = (
+            pose_lines if key == "poses" else [compact(x) for x in value] if key in ("order", "segments", "warnings") else None
+        )
         if lines:
             body = ",\n  ".join(lines)
             parts.append(f" {encode(key)}: [\n  {body}\n ]")
         else:
             parts.append(f" {encode(key)}: {encode(value)}")
     return "{\n" + ",\n".join(parts) + "\n}\n"
+
+
+def _compact(value: Any) -> str:
+    return orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY).decode("utf-8")
+
+
+def _finite_segments_and_order(plan: Plan) -> bool:
+    numbers = [x for s in plan.segments for x in (s.v_max_m_s, s.length_m, s.duration_s)]
+    ends = [o.entry_world_m for o in plan.order] + [o.exit_world_m for o in plan.order]
+    return bool(np.isfinite(np.asarray(numbers, dtype=np.float64)).all() and all(np.isfinite(e).all() for e in ends))
 
 
 def plan_from_dict(data: Any, source: str | None = None) -> Plan:

@@ -151,6 +151,28 @@ def test_the_plan_file_is_the_native_dict_one_pose_per_line() -> None:
     np.testing.assert_allclose(back.t_s, plan.t_s, atol=1e-9)
 
 
+def test_the_plan_file_keeps_every_number_exactly_and_spells_non_finite_ones_as_the_encoder_does() -> None:
+    """The plan file's numbers come from the arrays in native code: tiny, negative-zero, large and rounded values
+    parse back to exactly what plan_to_dict holds; a plan with an infinite speed limit is still written (as the
+    standard encoder's Infinity), not silently nulled."""
+    import dataclasses
+    import json
+
+    from planner.plan import plan_to_json
+
+    plan = fixture_plan()
+    plan.positions_world_m[0] = [1e-5, -0.0, 123456.789012345678]
+    plan.positions_world_m[1] = [0.1 + 0.2, 2.5e-10, -7.0]
+    text = plan_to_json(plan)
+    assert json.loads(text) == json.loads(json.dumps(plan_to_dict(plan)))
+    assert json.loads(text)["poses"][0]["position"] == [1e-5, 0.0, 123456.789012346]
+
+    plan.segments[0] = dataclasses.replace(plan.segments[0], v_max_m_s=math.inf)
+    text = plan_to_json(plan)
+    assert '"v_max_m_s": Infinity' in text
+    assert json.loads(text) == json.loads(json.dumps(plan_to_dict(plan)))
+
+
 # --- helpers shared by the export tests -------------------------------------------------
 
 
