@@ -69,6 +69,20 @@ class PathSegment:
     closed: bool = False
     v_max_m_s: float = 0.0
 
+    def with_poses(self, positions_m: FloatArray, pointing: FloatArray, feature_of_pose: list[str | None]) -> PathSegment:
+        """This open segment with other poses (``dataclasses.replace`` costs more than the rest of a split here)."""
+        return PathSegment(
+            self.component_id,
+            self.feature_id,
+            self.topology,
+            self.kind,
+            positions_m,
+            pointing,
+            feature_of_pose,
+            False,
+            self.v_max_m_s,
+        )
+
     def reversed(self) -> PathSegment:
         return replace(
             self,
@@ -82,13 +96,7 @@ class PathSegment:
         n = len(self.positions_m)
         idx = (np.arange(n + 1) + start) % n
         features = self.feature_of_pose
-        return replace(
-            self,
-            positions_m=self.positions_m[idx],
-            pointing=self.pointing[idx],
-            feature_of_pose=features[start:] + features[: start + 1],
-            closed=False,
-        )
+        return self.with_poses(self.positions_m[idx], self.pointing[idx], features[start:] + features[: start + 1])
 
     @property
     def length_m(self) -> float:
@@ -504,15 +512,7 @@ def split_reachable(segment: PathSegment, ok: np.ndarray) -> list[PathSegment]:
         if b - a < 2:
             continue  # a lone pose is not a path
         r = order[a:b]
-        out.append(
-            replace(
-                segment,
-                positions_m=segment.positions_m[r],
-                pointing=segment.pointing[r],
-                feature_of_pose=features[a:b],
-                closed=False,
-            )
-        )
+        out.append(segment.with_poses(segment.positions_m[r], segment.pointing[r], features[a:b]))
     return out
 
 

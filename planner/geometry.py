@@ -10,6 +10,7 @@ the catalog in the component frame and are mapped with ``T_world_component``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -22,11 +23,14 @@ from simulator.bodies import Cylinder
 from sniffpath.conventions import TOL, UP_WORLD, FloatArray, rotate_vectors, transform_points
 
 Orientation = Literal["horizontal", "vertical", "transition"]
+_UP: tuple[float, ...] = tuple(UP_WORLD.tolist())
 
 
 def classify_direction(direction_world: FloatArray) -> Orientation:
     """``horizontal``, ``vertical`` or ``transition`` for a unit direction ``(3,)``."""
-    elevation_deg = float(np.degrees(np.arcsin(np.clip(abs(float(np.dot(direction_world, UP_WORLD))), 0.0, 1.0))))
+    x, y, z = direction_world.tolist()
+    # Plain floats: thousands of components are classified one 3-vector at a time.
+    elevation_deg = math.degrees(math.asin(min(1.0, abs(x * _UP[0] + y * _UP[1] + z * _UP[2]))))
     if elevation_deg <= TOL.horizontal_deg:
         return "horizontal"
     if elevation_deg >= 90.0 - TOL.vertical_deg:
@@ -212,7 +216,7 @@ def build_world(layout: Layout, catalog: FeatureCatalog) -> WorldLayout:
     types: dict[str, FittingType] = {}
     # Fittings of one type at one orientation differ only by where they are: their
     # features and bodies are placed once (at the origin) and moved to each.
-    placed: dict[tuple[str, bytes], tuple[list[WorldFeature], tuple[Cylinder, ...]]] = {}
+    placed: dict[tuple[str, bytes], tuple[list[WorldFeature], tuple[Cylinder, ...], Orientation]] = {}
     for c in layout.components:
         if isinstance(c, PipeSpec):
             runs[c.id] = pipe_runs(c)
@@ -224,11 +228,13 @@ def build_world(layout: Layout, catalog: FeatureCatalog) -> WorldLayout:
             key = (c.fitting_type, c.T_world_component[:3, :3].tobytes())
             if key not in placed:
                 at_origin = replace(c, T_world_component=_rotation_only(c.T_world_component))
-                placed[key] = (world_features(at_origin, ft), fitting_body(at_origin, ft))
-            feats, body = placed[key]
+                placed[key] = (world_features(at_origin, ft), fitting_body(at_origin, ft), fitting_orientation(at_origin))
+            feats, body, orientations[c.id] = placed[key]
             t = c.T_world_component[:3, 3]
-            features[c.id] = [replace(f, component_id=c.id, centre_world_m=f.centre_world_m + t) for f in feats]
-            orientations[c.id] = fitting_orientation(c)
+            features[c.id] = [
+                WorldFeature(c.id, f.feature_id, f.centre_world_m + t, f.radius_m, f.axis_world, f.leak_share, f.label)
+                for f in feats
+            ]
             bodies[c.id] = tuple(Cylinder(b.start_m + t, b.end_m + t, b.radius_m) for b in body)
     return WorldLayout(layout, runs, features, orientations, bodies, types)
 

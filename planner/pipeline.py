@@ -17,6 +17,7 @@ import numpy as np
 
 from planner.catalog import FeatureCatalog, FittingType
 from planner.chains import Link, links_from_ports
+from planner.collector import collector_paused
 from planner.collision import ObstacleIndex
 from planner.errors import InputError, Problem
 from planner.generation import (
@@ -390,6 +391,7 @@ def prepare(layout_file: LayoutFile, catalog: FeatureCatalog) -> tuple[Layout, W
     return layout, build_world(layout, catalog)
 
 
+@collector_paused()
 def plan_layout(
     layout_file: LayoutFile, catalog: FeatureCatalog, options: PlanOptions | None = None, progress: Progress = _noop
 ) -> Plan:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from planner.catalog import FeatureCatalog
+from planner.collector import collector_paused
 from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, site_key
 from planner.pipeline import PlanOptions, plan_world, prepare, sensor_from, sites_of, straight_only
@@ -208,6 +209,7 @@ def _verdict(plan: Plan, sites: list[Site], pipes: set[str], evaluator: SiteEval
     return Verdict(all(r.worst_sm_kons >= required for r in results), results)
 
 
+@collector_paused()
 def verify_plan(
     plan: Plan,
     catalog: FeatureCatalog,
