@@ -11,7 +11,6 @@ from collections import deque
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.signal import lfilter
 
 from simulator.sensor import SensorProfile
 from sniffpath.conventions import FloatArray
@@ -47,6 +46,7 @@ def register(c_tip_ppm: ArrayLike, dt_s: float, sensor: SensorProfile) -> FloatA
     a = lag_coefficient(sensor.t90_s, dt_s)
     if a == 0.0:
         return u.copy()
+    from scipy.signal import lfilter  # on first use: scipy.signal costs ~0.35 s at start-up, and planning never filters
     return np.asarray(lfilter([1.0 - a], [1.0, -a], u, axis=-1), dtype=np.float64)
 
 
