@@ -119,11 +119,10 @@ and moved the fitting's loop row out of the paper's scatter; not kept.) The lazy
 starts at 30, from a scan of the slit spreads and the 10 mm/s rows (10, 30, 100, 300) with the rest here; the jet's
 ``jet_pool_froude`` at 60, from a scan of the statics and the 10 mm/s rows (30, 45, 60, 80, 100: the 100 mln/min jet
 height meets < 2 cm from 45 to 80; at 30 the plunging row jumps to 1,158 ppm, see docs/physics.md). The
-committed ``calibration.json`` was fitted (``--powell --max-evaluations 180``, with ``intensity_free`` free) before
-the paper cases followed the measurement protocol and before the plunging line's new reading; on today's cases it
-scores 28.8. Rerunning ``--powell --max-evaluations 400`` from here now gives the protocol refit of docs/physics.md
-(Powell converges after 330 evaluations, cost 9.77, every allowed target met), which is not committed: it makes one
-planner repair test miss its margin by 0.02 % (docs/physics.md, Known gaps (c))."""
+committed ``calibration.json`` is ``--powell --max-evaluations 400`` from here, under the measurement protocol and
+the plunging line's new reading (Powell converges after 330 evaluations, cost 9.77, every allowed target met); a
+rerun reproduces it. (The file before it, fitted with ``--max-evaluations 180`` and ``intensity_free`` free before
+the protocol, scores 28.8 on today's cases.)"""
 POWELL = (
     "sample_offset_fraction",
     "rise_speed_m_s",
@@ -138,9 +137,9 @@ POWELL = (
 )
 """Parameters the derivative-free refinement (``--powell``) moves; the rest stay at :data:`START`.
 
-``intensity_free`` stays at START (0.2): freed, Powell doubles it (0.39) for the vertical fitting's sigma, which
-overshoots the horizontal pipe's (69 against 53 ppm) and makes the planner's verification slow every horizontal
-pipe below the table speed (docs/physics.md, Calibration)."""
+``intensity_free`` stays at START (0.2): in a trial before the protocol refit, Powell with it free doubled it (0.39)
+for the vertical fitting's sigma, which overshot the horizontal pipe's (69 against 53 ppm) and made the planner's
+verification slow every horizontal pipe below the table speed (docs/physics.md, Calibration)."""
 REPETITIONS = 40
 SEED = 20240601
 MS_NEGLIGIBLE_RETAINED = 0.95
@@ -253,7 +252,28 @@ def residuals(params: FieldParams, verbose: bool = False) -> np.ndarray:
     return out
 
 
-def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) -> None:
+TARGETS = "Table res:eval 10 mm/s rows (mean and sigma) + Sec. res:static statements + F_v anchor"
+
+
+def parameter_source(name: str, moved: tuple[str, ...]) -> str:
+    """What the calibration file says a parameter came from; ``moved``: the parameters the final run optimised."""
+    if name in moved:
+        return f"fitted: {TARGETS}"
+    if name == "intensity_free":
+        return "set, not fitted: held at 0.2 (freed, the fit doubles it for one row's sigma and overshoots others'; calibrate.POWELL)"
+    if name in FITTED:
+        return f"fitted by the earlier runs that reached calibrate.START ({TARGETS}); held there by the final run"
+    if name in FIXED:
+        return (
+            "fixed from paper Sec. res:static:angle (probe centred above the leak, rotated about its tip: roughly "
+            "10 % less at 75 deg, up to 25 % at 90 deg); checked by the tilt_*deg_ratio statements"
+        )
+    if name == "clearance_factor":
+        return "fixed: numerical (keeps the puff centre off the wall)"
+    return "fixed: plume followed 16 cm, beyond every detectable region in the static maps"
+
+
+def write_calibration(params: FieldParams, cost: float, nfev: int, status: str, moved: tuple[str, ...] = FITTED) -> None:
     rows = {}
     for key, (m_p, s_p) in PAPER_10_MM_S.items():
         m, s = row_stats(params, key)
@@ -264,21 +284,10 @@ def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) 
             "paper_sigma_ppm": s_p,
             "within_scatter": abs(m - m_p) <= s_p,
         }
-    entries = {}
-    for f in fields(FieldParams):
-        v = getattr(params, f.name)
-        if f.name in FITTED:
-            src = "fitted: Table res:eval 10 mm/s rows (mean and sigma) + Sec. res:static statements + F_v anchor"
-        elif f.name in FIXED:
-            src = (
-                "fixed from paper Sec. res:static:angle (probe centred above the leak, rotated about its tip: roughly "
-                "10 % less at 75 deg, up to 25 % at 90 deg); checked by the tilt_*deg_ratio statements"
-            )
-        elif f.name == "clearance_factor":
-            src = "fixed: numerical (keeps the puff centre off the wall)"
-        else:
-            src = "fixed: plume followed 16 cm, beyond every detectable region in the static maps"
-        entries[f.name] = {"value": v, "what": WHAT.get(f.name, f.name), "source": src}
+    entries = {
+        f.name: {"value": getattr(params, f.name), "what": WHAT.get(f.name, f.name), "source": parameter_source(f.name, moved)}
+        for f in fields(FieldParams)
+    }
     t90_ms = float(f"{ms_effective_t90_s():.3g}")  # 3 digits: the value the seed catalogue carries
     data = {
         "format": "sniffpath.calibration/2",
@@ -307,7 +316,7 @@ def write_calibration(params: FieldParams, cost: float, nfev: int, status: str) 
             "reported, not weighted. The still-air diffusion bound of DESIGN §4 caps the hemispherical mean; it is no "
             "floor at a point: a rising plume (Peclet number w L / D about 3 at 1 cm) can leave the zenith of a sideways "
             "slit almost clean, so 0.25 cm does not contradict it. The model cannot meet it: its raw plume is one "
-            "isotropic source cloud of about 5 mm and the aspiration only widens it, so the mass spectrometer (small "
+            f"isotropic source cloud (sigma0 {params.sigma0_m * 1e3:.1f} mm) and the aspiration only widens it, so the mass spectrometer (small "
             "capture radius) still reads the plume that rises over the zenith several cm up; see docs/physics.md."
         ),
         "sensors": {
@@ -374,7 +383,7 @@ def main(argv: list[str] | None = None) -> int:
         nfev, status = int(sol.nfev), str(sol.message)
     params = params_from_vector(best_x[0], base)
     r = residuals(params, verbose=True)
-    write_calibration(params, 0.5 * float(r @ r), nfev, status)
+    write_calibration(params, 0.5 * float(r @ r), nfev, status, POWELL if args.powell else FITTED)
     print(json.dumps(asdict(params), indent=2))
     return 0
 
