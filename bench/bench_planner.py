@@ -5,8 +5,8 @@ Run: ``.venv/bin/python bench/bench_planner.py [--sizes 1000 5000 20000] [--veri
 Each size is planned in its own subprocess so its peak memory (max RSS) is its own.
 Prints the stage times the pipeline reports, the end-to-end median of ``--repeat``
 runs, poses, transit length and peak memory; with ``--lkh N`` it compares the
-order's transit length at N fittings with an LKH-3 tour (the optional ``elkai``
-package, not a runtime dependency: ``pip install elkai``); with ``--verify N`` it
+order's transit length at N fittings with an LKH-3 tour of the same problem (the
+optional ``elkai`` package, not a runtime dependency: ``pip install elkai``); with ``--verify N`` it
 times the verification of that plan and, separately, its verify-and-repair
 (:mod:`planner.repair`, the CLI's and API's default): the plan times are planning
 alone (``repair=False``); with ``--cli N`` it times the plan command as a user runs
@@ -69,30 +69,49 @@ def _one(n: int, verify: bool) -> dict[str, object]:
     return out
 
 
-def _lkh_ratio(n: int) -> dict[str, float] | None:
+def _lkh_ratio(n: int, trials: int) -> dict[str, float] | None:
+    """Our order's transit at ``n`` fittings against LKH-3's on the same problem (the optional ``elkai`` package).
+
+    The problem LKH gets is the one our search solves: the chains of joined components
+    (:mod:`planner.chains`) as nodes with two ends and a forced edge between them, an
+    open path from the start (a dummy node, joined to the start by a forced edge and to
+    every other point at no cost). Forced edges: cost 0, every other edge its length
+    plus a constant (elkai's LKH crashes on a FIXED_EDGES_SECTION). With LKH's default
+    alpha candidates that constant misleads the search (tours 12-16 % worse than ours);
+    POPMUSIC candidates do not depend on it. Measured once at 1,000 fittings: LKH on the
+    chains is within 0.15 % of LKH on every component (89.51 vs 89.37 m), so the chains
+    cost next to nothing. The transit inside chains is the same for both and is added.
+    """
     try:
-        import elkai  # type: ignore[import-not-found]
+        from elkai import _elkai  # type: ignore[import-not-found]
     except ImportError:
         return None
     import numpy as np
 
     from planner.catalog_file import builtin_catalog
+    from planner.chains import chains
     from planner.examples import electrolyzer
     from planner.layout_io import layout_from_data
-    from planner.ordering import lowest_point, order_nearest, transit_length_m
+    from planner.ordering import Node, _single_point, lowest_point, order_nearest, transit_length_m
     from planner.pipeline import ordering_nodes, prepare
 
     _, world = prepare(layout_from_data(electrolyzer(n, seed=1)), builtin_catalog())
     nodes, links = ordering_nodes(world)
     start = lowest_point(nodes)
     t0 = time.perf_counter()
-    ours = transit_length_m(order_nearest(nodes, start, links), start)
+    ours = transit_length_m(order_nearest(nodes, start, links, 60.0), start)
     t_ours = time.perf_counter() - t0
-    # LKH on the same problem: a pipe is two points with a forced edge, an open path
-    # from the start via a dummy node joined only to the start.
+
+    def ends(k: int, at_b: bool) -> tuple[np.ndarray, np.ndarray]:
+        nd = nodes[k]
+        return (nd.end_b_m, nd.end_a_m) if at_b else (nd.end_a_m, nd.end_b_m)
+
+    groups = chains(_single_point(nodes), links)
+    inside = sum(float(np.linalg.norm(ends(*g[k + 1])[0] - ends(*g[k])[1])) for g in groups for k in range(len(g) - 1))
+    supers = [Node(f"chain{i}", ends(*g[0])[0], ends(*g[-1])[1]) for i, g in enumerate(groups)]
     pts = [start]
     forced = []
-    for nd in nodes:
+    for nd in supers:
         if np.allclose(nd.end_a_m, nd.end_b_m):
             pts.append(nd.end_a_m)
         else:
@@ -100,27 +119,29 @@ def _lkh_ratio(n: int) -> dict[str, float] | None:
             forced.append((len(pts) - 2, len(pts) - 1))
     P = np.array(pts)
     N = len(P) + 1
-    big = 10**6
-    D = np.zeros((N, N), dtype=np.int64)
-    D[: N - 1, : N - 1] = np.round(np.linalg.norm(P[:, None] - P[None], axis=2) * 1e4).astype(np.int64) + big
-    D[N - 1, :] = big
-    D[:, N - 1] = big
-    for a, b in forced:
+    dummy = N - 1
+    offset = 30_000  # units of 1 mm: more than any jump between two points of the plant
+    D = np.pad(np.round(np.linalg.norm(P[:, None] - P[None], axis=2) * 1e3).astype(np.int64) + offset, ((0, 1), (0, 1)))
+    D[dummy, :] = D[:, dummy] = offset
+    for a, b in [*forced, (0, dummy)]:
         D[a, b] = D[b, a] = 0
-    D[N - 1, 0] = D[0, N - 1] = 0
     np.fill_diagonal(D, 0)
+    problem = f"TYPE : TSP\nDIMENSION : {N}\nEDGE_WEIGHT_TYPE : EXPLICIT\nEDGE_WEIGHT_FORMAT : FULL_MATRIX\nEDGE_WEIGHT_SECTION\n"
+    problem += "\n".join(" ".join(map(str, row)) for row in D.tolist()) + "\n"
+    del D
+    params = f"PROBLEM_FILE = :stdin:\nRUNS = 1\nMAX_CANDIDATES = 8\nCANDIDATE_SET_TYPE = POPMUSIC\nMAX_TRIALS = {trials}\n"
     t0 = time.perf_counter()
-    tour = elkai.DistanceMatrix(D.tolist()).solve_tsp(runs=1)
+    tour = [i - 1 for i in _elkai.solve_problem(params, problem)]
     t_lkh = time.perf_counter() - t0
-    tour = tour[:-1]
-    i = tour.index(0)
-    tour = tour[i:] + tour[:i]
-    if tour[1] == N - 1:
-        tour = [tour[0], *tour[1:][::-1]]
-    path = tour[:-1]
+    k = tour.index(dummy)
+    tour = tour[k + 1 :] + tour[:k]
+    if tour[0] != 0:
+        tour = tour[::-1]
+    at = {v: i for i, v in enumerate(tour)}
+    assert tour[0] == 0 and all(abs(at[a] - at[b]) == 1 for a, b in forced), "LKH broke a forced edge"
     fs = set(forced) | {(b, a) for a, b in forced}
-    lkh = sum(
-        float(np.linalg.norm(P[path[k]] - P[path[k + 1]])) for k in range(len(path) - 1) if (path[k], path[k + 1]) not in fs
+    lkh = inside + sum(
+        float(np.linalg.norm(P[tour[i]] - P[tour[i + 1]])) for i in range(len(tour) - 1) if (tour[i], tour[i + 1]) not in fs
     )
     return {
         "fittings": n,
@@ -163,6 +184,7 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3, help="runs per size for the median (default 3)")
     ap.add_argument("--verify", type=int, default=5000, help="also verify the plan of this size (0: never)")
     ap.add_argument("--lkh", type=int, default=1000, help="compare the order with LKH-3 at this size (0: never)")
+    ap.add_argument("--lkh-trials", type=int, default=1000, help="LKH's MAX_TRIALS (default 1000: 75 s at 1,000 fittings)")
     ap.add_argument("--cli", type=int, default=5000, help="time the plan command end to end at this size (0: never)")
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--child-verify", action="store_true", help=argparse.SUPPRESS)
@@ -194,7 +216,7 @@ def main() -> int:
             f"{size / 1e6:.0f} MB plan file out): median {statistics.median(times):.2f} s ({', '.join(f'{x:.2f}' for x in times)})"
         )
     if args.lkh:
-        ratio = _lkh_ratio(args.lkh)
+        ratio = _lkh_ratio(args.lkh, args.lkh_trials)
         if ratio is None:
             print("order vs LKH-3: elkai not installed (pip install elkai) — skipped")
         else:

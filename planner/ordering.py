@@ -7,8 +7,10 @@ flips the pipe's direction of travel). The path starts at the layout's ``start``
 or at the lowest point of the layout.
 
 Strategies:
-- ``nearest``: greedy nearest neighbour on a KD-tree, then 2-opt and Or-opt moves
-  on candidate neighbour lists with don't-look bits;
+- ``nearest``: greedy edges on a KD-tree, then 2-opt, Or-opt and Or-3opt moves on
+  candidate neighbour lists with don't-look bits, then an iterated local search
+  (a fixed, seeded number of local double-bridge kicks, each kept only if the path
+  got shorter) that takes the order from ~6.5 % to ~2.7 % above LKH-3's;
 - ``bottom_up``: thick height layers, each solved like ``nearest`` as a path that
   starts where the previous layer ended;
 - ``manual``: the layout's order, or its ``order_hint`` s where given (each pipe
@@ -64,6 +66,8 @@ class _Tour:
         self.pts = [tuple(map(float, nd.end_a_m)) for nd in nodes] + [tuple(map(float, nd.end_b_m)) for nd in nodes]
         self.pos = [0] * self.n
         self.refresh(0, self.n - 1)
+        self.change_m = 0.0
+        """Sum of the length changes of the moves applied since it was last reset (the kicks' acceptance test)."""
 
     def refresh(self, lo: int, hi: int) -> None:
         for p in range(max(lo, 0), min(hi, self.n - 1) + 1):
@@ -261,35 +265,52 @@ MAX_BLOCK = 3
 def _two_opt(t: _Tour, i: int, near: list[list[int]], start_near: list[int]) -> tuple[int, int] | None:
     """Best-first 2-opt on edge e_i using candidates near both its ends; returns the changed range."""
     n = t.n
-    a, b = t.exit(i - 1), t.entry(i)
-    dab = math.dist(a, b)
-    cands_a = start_near if i == 0 else near[t.order[i - 1] + (0 if t.rev[i - 1] else n)]
+    # (t.role, t.entry, t.exit and t.edge inlined, same arithmetic: with the kicks this is most of the order's time)
+    pos, order, rev, pts, dist, start = t.pos, t.order, t.rev, t.pts, math.dist, t.start
+
+    def entry(p: int) -> tuple[float, ...]:
+        return start if p < 0 else pts[order[p] + n] if rev[p] else pts[order[p]]
+
+    def exit_(p: int) -> tuple[float, ...]:
+        return start if p < 0 else pts[order[p]] if rev[p] else pts[order[p] + n]
+
+    a, b = exit_(i - 1), entry(i)
+    dab = dist(a, b)
+    cands_a = start_near if i == 0 else near[order[i - 1] + (0 if rev[i - 1] else n)]
     for c in cands_a:  # new edge (a, c): c must be an exit
-        q, is_entry = t.role(c)
-        if is_entry:
+        q = pos[c % n]
+        if (c >= n) == rev[q]:  # an entry
             continue
         if q >= i:  # reverse i..q
-            delta = math.dist(a, t.exit(q)) + (math.dist(b, t.entry(q + 1)) if q + 1 < n else 0.0) - dab - t.edge(q + 1)
+            if q + 1 < n:
+                after = entry(q + 1)
+                delta = dist(a, exit_(q)) + dist(b, after) - dab - dist(exit_(q), after)
+            else:
+                delta = dist(a, exit_(q)) + 0.0 - dab - 0.0
             if delta < -_EPS:
+                t.change_m += delta
                 t.reverse(i, q)
                 return i, q
         elif q + 1 <= i - 1:  # reverse q+1..i-1
-            delta = math.dist(t.exit(q), a) + math.dist(t.entry(q + 1), b) - t.edge(q + 1) - dab
+            delta = dist(exit_(q), a) + dist(entry(q + 1), b) - dist(exit_(q), entry(q + 1)) - dab
             if delta < -_EPS:
+                t.change_m += delta
                 t.reverse(q + 1, i - 1)
                 return q + 1, i - 1
-    for c in near[t.order[i] + (n if t.rev[i] else 0)]:  # new edge (b, c): c must be an entry
-        q, is_entry = t.role(c)
-        if not is_entry:
+    for c in near[order[i] + (n if rev[i] else 0)]:  # new edge (b, c): c must be an entry
+        q = pos[c % n]
+        if (c >= n) != rev[q]:  # an exit
             continue
         if q > i:  # reverse i..q-1
-            delta = math.dist(a, t.exit(q - 1)) + math.dist(b, t.entry(q)) - dab - t.edge(q)
+            delta = dist(a, exit_(q - 1)) + dist(b, entry(q)) - dab - dist(exit_(q - 1), entry(q))
             if delta < -_EPS:
+                t.change_m += delta
                 t.reverse(i, q - 1)
                 return i, q - 1
         elif q < i:  # reverse q..i-1
-            delta = math.dist(t.exit(q - 1), a) + math.dist(t.entry(q), b) - t.edge(q) - dab
+            delta = dist(exit_(q - 1), a) + dist(entry(q), b) - dist(exit_(q - 1), entry(q)) - dab
             if delta < -_EPS:
+                t.change_m += delta
                 t.reverse(q, i - 1)
                 return q, i - 1
     return None
@@ -323,6 +344,7 @@ def _or_opt(t: _Tour, i: int, near: list[list[int]]) -> tuple[int, int] | None:
                 first, last = (e, b) if flip else (b, e)
                 cost = dist(g_out, first) + (dist(last, g_in) - dist(g_out, g_in) if g_in is not None else 0.0)
                 if cost - gain < -_EPS:
+                    t.change_m += cost - gain
                     t.move_block(i, length, g, flip)
                     return min(i, g), max(j, g + 1)
     return None
@@ -370,6 +392,7 @@ def _segment_insertion(t: _Tour, i: int, near: list[list[int]], start_near: list
             removed = link_q + link_r + dab
             added = (math.dist(P, N) if N else 0.0) + (a_q + r_b if is_entry else a_r + q_b)
             if added - removed < -_EPS:
+                t.change_m += added - removed
                 t.move_block(q, r - q + 1, i - 1, not is_entry)
                 return min(q, i - 1), max(r + 1, i)
     return None
@@ -469,7 +492,6 @@ def _improve(
     ``lists``: :func:`_neighbour_lists` computed beforehand (rounds of one solve share them).
     """
     import time
-    from collections import deque
 
     n = tour.n
     if n < 2:
@@ -478,11 +500,23 @@ def _improve(
     # Each round adds its own long-range candidates (the entries are replaced, not extended in place).
     near, start_near = list(base_near), list(base_start_near)
     _add_long_range_neighbours(tour, near, start_near)
-    queue = deque(range(n))
-    queued = [True] * n
-    deadline = time.perf_counter() + time_budget_s
+    return _local_search(tour, near, start_near, list(range(n)), time.perf_counter() + time_budget_s) is not None
+
+
+def _local_search(
+    tour: _Tour, near: list[list[int]], start_near: list[int], seeds: list[int], deadline: float, or3: bool = True
+) -> tuple[int, int] | None:
+    """The moves of :func:`_improve` from the nodes ``seeds`` until none helps; the range of positions changed, if any."""
+    import time
+    from collections import deque
+
+    n = tour.n
+    queue = deque(seeds)
+    queued = [False] * n
+    for node in seeds:
+        queued[node] = True
     steps = 0
-    moved = False
+    touched: tuple[int, int] | None = None
     while queue:
         steps += 1
         if steps % 256 == 0 and time.perf_counter() > deadline:
@@ -494,12 +528,11 @@ def _improve(
             _two_opt(tour, p, near, start_near)
             or (p + 1 < n and _two_opt(tour, p + 1, near, start_near))
             or _or_opt(tour, p, near)
-            or _segment_insertion(tour, p, near, start_near)
-            or _segment_insertion(tour, p + 1, near, start_near)
+            or (or3 and (_segment_insertion(tour, p, near, start_near) or _segment_insertion(tour, p + 1, near, start_near)))
         )
         if changed:
-            moved = True
             lo, hi = changed
+            touched = (lo, hi) if touched is None else (min(lo, touched[0]), max(hi, touched[1]))
             for q in (lo - 1, lo, hi, hi + 1, p):
                 if 0 <= q < n and not queued[tour.order[q]]:
                     queued[tour.order[q]] = True
@@ -507,7 +540,68 @@ def _improve(
             if not queued[node]:
                 queued[node] = True
                 queue.append(node)
-    return moved
+    return touched
+
+
+KICKS_PER_NODE = 1
+"""Perturbations tried per node after the local search has converged (:func:`_kick_and_search`): on the
+generated plants the first kick per node takes the order from ~6.5 % to ~2.7 % above LKH-3's (bench/bench_planner.py)."""
+KICKS_SMALL = 2500
+"""Small layouts get up to three kicks per node, up to this many in all: they cost little there."""
+
+
+def _kick_count(n: int) -> int:
+    return max(KICKS_PER_NODE * n, min(3 * n, KICKS_SMALL))
+
+
+KICK_SPAN = 30
+"""Longest block a perturbation moves, in nodes."""
+
+
+def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kicks: int, deadline: float, seed: int = 0) -> int:
+    """Iterated local search: move a random block ahead of its predecessor (a local double bridge), search locally
+    from the cut points, keep the result only if the path got shorter; returns the kicks kept.
+
+    The local moves alone stop in a local optimum that a double bridge cannot be
+    reached from by any improving step; a fixed number of kicks from a seeded
+    generator (not a time limit) keeps the order the same on every machine. The
+    deadline only stops a very slow machine early.
+    """
+    import random
+    import time
+
+    n = tour.n
+    if n < 8:
+        return 0
+    near, start_near = list(lists[0]), list(lists[1])
+    _add_long_range_neighbours(tour, near, start_near)
+    rng = random.Random(seed)
+    kept = 0
+    for k in range(kicks):
+        if k % 64 == 0 and time.perf_counter() > deadline:
+            break
+        # A C B D from A B C D: B = p1+1..p2, C = p2+1..p3; p1 = -1 cuts at the start.
+        p1 = rng.randrange(-1, n - 3)
+        p2 = min(p1 + rng.randint(1, KICK_SPAN), n - 2)
+        p3 = min(p2 + rng.randint(1, KICK_SPAN), n - 1)
+        a, b_in, b_out = tour.exit(p1), tour.entry(p1 + 1), tour.exit(p2)
+        c_in, c_out = tour.entry(p2 + 1), tour.exit(p3)
+        d_in = tour.entry(p3 + 1) if p3 + 1 < n else None
+        removed = math.dist(a, b_in) + math.dist(b_out, c_in) + (math.dist(c_out, d_in) if d_in else 0.0)
+        added = math.dist(a, c_in) + math.dist(c_out, b_in) + (math.dist(b_out, d_in) if d_in else 0.0)
+        seeds = list(dict.fromkeys(tour.order[q] for q in (p1, p1 + 1, p2, p2 + 1, p3, p3 + 1) if 0 <= q < n))
+        saved_order, saved_rev = tour.order[:], tour.rev[:]
+        tour.change_m = added - removed
+        tour.move_block(p2 + 1, p3 - p2, p1, False)
+        # Without Or-3opt, the costliest move: 1.7 times the kicks in the same time, for about the same gain.
+        touched = _local_search(tour, near, start_near, seeds, deadline, or3=False)
+        if tour.change_m < -_EPS:
+            kept += 1
+            continue
+        lo, hi = (max(p1, 0), p3) if touched is None else (min(max(p1, 0), touched[0]), max(p3, touched[1]))
+        tour.order, tour.rev = saved_order, saved_rev
+        tour.refresh(lo - 1, hi + 1)
+    return kept
 
 
 def lowest_point(nodes: Sequence[Node]) -> FloatArray:
@@ -563,7 +657,7 @@ def _exact(start_m: FloatArray, nodes: Sequence[Node]) -> tuple[list[int], list[
     return order[::-1], rev[::-1]
 
 
-def _solve(start_m: FloatArray, nodes: Sequence[Node], time_budget_s: float = 5.0) -> _Tour:
+def _solve(start_m: FloatArray, nodes: Sequence[Node], time_budget_s: float = 120.0) -> _Tour:
     """Nearest neighbour, then local search alternating with whole-path re-splits while they help."""
     import time
 
@@ -583,6 +677,8 @@ def _solve(start_m: FloatArray, nodes: Sequence[Node], time_budget_s: float = 5.
         split = _best_split(tour)
         if not moved and not split:
             break
+    if lists is not None:
+        _kick_and_search(tour, lists, _kick_count(tour.n), deadline)
     return tour
 
 
@@ -596,7 +692,7 @@ def _visits(tour: _Tour, nodes: Sequence[Node]) -> list[Visit]:
 
 
 def _solve_with_chains(
-    start_m: FloatArray, nodes: Sequence[Node], links: Sequence[Link], time_budget_s: float = 3.0
+    start_m: FloatArray, nodes: Sequence[Node], links: Sequence[Link], time_budget_s: float = 120.0
 ) -> list[Visit]:
     """Solve over chains of joined components (each a node with two ends), then expand the chains."""
     groups = chains(_single_point(nodes), links)
@@ -617,9 +713,10 @@ def _solve_with_chains(
 
 
 def order_nearest(
-    nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = (), time_budget_s: float = 3.0
+    nodes: Sequence[Node], start_m: FloatArray | None = None, links: Sequence[Link] = (), time_budget_s: float = 120.0
 ) -> list[Visit]:
-    """Greedy edges and local search over chains; ``time_budget_s`` bounds the local search."""
+    """Greedy edges and local search over chains; ``time_budget_s`` bounds the search (a safety net: on the
+    generated plants it ends well before, so the same nodes give the same order on every machine)."""
     if not nodes:
         return []
     start = lowest_point(nodes) if start_m is None else np.asarray(start_m, dtype=np.float64)
@@ -630,7 +727,7 @@ def order_bottom_up(
     nodes: Sequence[Node],
     start_m: FloatArray | None = None,
     links: Sequence[Link] = (),
-    time_budget_s: float = 3.0,
+    time_budget_s: float = 120.0,
     layer_m: float = 0.25,
 ) -> list[Visit]:
     """Thick height layers (by each node's lower end), bottom first, each a path from where the last ended.

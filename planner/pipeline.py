@@ -64,10 +64,11 @@ class PlanOptions:
     n_directions: int = 8
     repetitions: int = 5
     seed: int = 0
-    order_time_budget_s: float = 30.0
-    """A safety net for the order's local search. It converges well before on plants up to
-    20,000 fittings (3.5 s at 5,000, in the worker alongside generation), so the order, and
-    the plan, do not depend on how busy the machine is; a search cut short by this bound would."""
+    order_time_budget_s: float = 120.0
+    """A safety net for the order's search. It ends well before on plants up to 20,000
+    fittings (about 6 s at 5,000, in the worker alongside generation; 22 s at 20,000), so the
+    order, and the plan, do not depend on how busy the machine is; a search cut short by
+    this bound would."""
     repair: bool = True
     """Verify the plan and repair what misses ``required_margin`` (slower segments, dwells; :mod:`planner.repair`)."""
     repair_rounds: int = 4

@@ -83,6 +83,31 @@ def test_local_search_improves_on_nearest_neighbour() -> None:
     assert transit_length_m(order_nearest(nodes, start), start) < 0.95 * nn
 
 
+def test_the_kicks_shorten_a_converged_path_and_leave_a_consistent_tour() -> None:
+    """The iterated local search after convergence: kept kicks shorten the path (the rejected ones are undone
+    exactly), every node stays once with its forced edge, and positions match the order after the undos."""
+    from planner.ordering import _best_split, _greedy_edges, _improve, _kick_and_search, _neighbour_lists, _Tour
+
+    rng = np.random.default_rng(3)
+    nodes = random_nodes(rng, 300, pipe_share=0.4)
+    start = lowest_point(nodes)
+    tour = _Tour(start, *_greedy_edges(start, nodes), nodes)
+    lists = _neighbour_lists(tour)
+    while _improve(tour, lists=lists) or _best_split(tour):
+        pass
+    converged = tour.length()
+    kept = _kick_and_search(tour, lists, 600, deadline=float("inf"), seed=5)
+    assert kept > 0
+    assert tour.length() < 0.99 * converged
+    assert sorted(tour.order) == list(range(len(nodes)))
+    assert all(tour.pos[k] == p for p, k in enumerate(tour.order))
+    again = _Tour(start, *_greedy_edges(start, nodes), nodes)
+    while _improve(again, lists=lists) or _best_split(again):
+        pass
+    _kick_and_search(again, lists, 600, deadline=float("inf"), seed=5)
+    assert (again.order, again.rev) == (tour.order, tour.rev)  # seeded: the same kicks, the same path
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_local_search_is_close_to_exact_on_nine_nodes(seed: int) -> None:
     from planner.ordering import _exact, _greedy_edges, _improve, _Tour
