@@ -151,6 +151,8 @@ class ObstacleIndex:
         self.lengths = np.linalg.norm(axis, axis=1)
         self.axes = axis / np.where(self.lengths > 0, self.lengths, 1.0)[:, None]
         self.planes = tuple(planes)
+        self.threads = 2
+        """Threads a large query runs on (the pipeline takes one while its order worker holds the other core)."""
         self._build_voxels()
 
     def _build_voxels(self) -> None:
@@ -294,7 +296,7 @@ class ObstacleIndex:
         Negative inside a solid or behind a plane.
         """
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
-        return _in_blocks(len(pts), self.BLOCK, lambda i: self._clearance_block(pts[i : i + self.BLOCK], limit_m))
+        return _in_blocks(len(pts), self.BLOCK, lambda i: self._clearance_block(pts[i : i + self.BLOCK], limit_m), self.threads)
 
     def _clearance_block(self, pts: FloatArray, limit_m: float | None) -> FloatArray:
         limit = self.PAD_M if limit_m is None else min(limit_m, self.PAD_M)
@@ -363,7 +365,7 @@ class ObstacleIndex:
             rim = tip_rim_points(t, d, probe, probe.RIM_POINTS)
             return np.minimum(gap, self._clearance_block(rim.reshape(-1, 3), None).reshape(len(t), -1).min(axis=1))
 
-        return _in_blocks(len(tips), self.POSE_BLOCK, block)
+        return _in_blocks(len(tips), self.POSE_BLOCK, block, self.threads)
 
     def rod_collides(self, tips_m: FloatArray, handle_dirs: FloatArray, probe: ProbeBody) -> np.ndarray:
         """Boolean ``(P,)``: the rod at these poses comes closer than ``probe.clearance_m`` to a solid or plane.
@@ -402,16 +404,18 @@ class ObstacleIndex:
             hit[unsure[rows[gap_exact < probe.clearance_m]]] = True
             return hit
 
-        return _in_blocks(len(tips), self.POSE_BLOCK, block).astype(bool)
+        return _in_blocks(len(tips), self.POSE_BLOCK, block, self.threads).astype(bool)
 
 
-def _in_blocks(n: int, size: int, block: Callable[[int], FloatArray]) -> FloatArray:
-    """``block(i)`` for the blocks starting at ``0, size, 2*size, ... < n``, concatenated; on two threads if more than one.
+def _in_blocks(n: int, size: int, block: Callable[[int], FloatArray], threads: int = 2) -> FloatArray:
+    """``block(i)`` for the blocks starting at ``0, size, 2*size, ... < n``, concatenated; on ``threads`` threads if more than one.
 
     numpy releases the GIL in the heavy kernels, so two threads use both cores.
     """
     starts = range(0, n, size)
     if len(starts) <= 1:
         return block(0) if n else np.zeros(0)
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    if threads <= 1:
+        return np.concatenate([block(i) for i in starts])
+    with ThreadPoolExecutor(max_workers=threads) as pool:
         return np.concatenate(list(pool.map(block, starts)))

@@ -547,11 +547,11 @@ KICKS_PER_NODE = 1
 """Perturbations tried per node after the local search has converged (:func:`_kick_and_search`): on the
 generated plants the first kick per node takes the order from ~6.5 % to ~2.7 % above LKH-3's (bench/bench_planner.py)."""
 KICKS_SMALL = 2500
-"""Small layouts get up to three kicks per node, up to this many in all: they cost little there."""
+"""Small layouts get up to two kicks per node, up to this many in all: they cost little there."""
 
 
 def _kick_count(n: int) -> int:
-    return max(KICKS_PER_NODE * n, min(3 * n, KICKS_SMALL))
+    return max(KICKS_PER_NODE * n, min(2 * n, KICKS_SMALL))
 
 
 KICK_SPAN = 30
