@@ -12,11 +12,13 @@ saves; if the worker cannot start or fails, the order is computed in-process.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import pickle
 import subprocess
 import sys
 import threading
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -92,6 +94,40 @@ def from_answer(answer: Answer, nodes: Sequence[Node]) -> list[Visit]:
     ]
 
 
+ANSWERS_KEPT = 4
+"""Recent orders kept per process: the same job (a re-plan of a layout, the verification's straight-only
+baseline of the plan it checks) gets the same answer without a second search."""
+_answers: OrderedDict[bytes, Answer] = OrderedDict()
+_answers_lock = threading.Lock()
+
+
+def _job_key(job: Job) -> bytes:
+    """A digest of everything the order depends on (the search is deterministic: fixed kicks, seeded)."""
+    return hashlib.blake2b(pickle.dumps(to_wire(job), protocol=pickle.HIGHEST_PROTOCOL), digest_size=20).digest()
+
+
+def _remembered(key: bytes) -> Answer | None:
+    with _answers_lock:
+        answer = _answers.get(key)
+        if answer is not None:
+            _answers.move_to_end(key)
+        return answer
+
+
+def _remember(key: bytes, visits: Sequence[Visit], nodes: Sequence[Node]) -> None:
+    answer = to_answer(visits, nodes)
+    with _answers_lock:
+        _answers[key] = answer
+        while len(_answers) > ANSWERS_KEPT:
+            _answers.popitem(last=False)
+
+
+def forget_orders() -> None:
+    """Drop the remembered orders (tests that must see a search happen)."""
+    with _answers_lock:
+        _answers.clear()
+
+
 def uses_worker(strategy: str, n_components: int) -> bool:
     """Whether a layout this size is ordered in a worker (the manual strategy only reads the layout)."""
     return strategy != "manual" and n_components >= WORKER_MIN_NODES
@@ -149,9 +185,15 @@ def start_order(
     if not uses_worker(strategy, len(nodes)):
         visits = _order(job)
         return lambda: (visits, False)
+    key = _job_key(job)
+    known = _remembered(key)
+    if known is not None:
+        reused = from_answer(known, job[1])
+        return lambda: (reused, False)
     worker = worker or Worker.start()
     if worker is None:  # no processes allowed here: order in-process
         visits = _order(job)
+        _remember(key, visits, job[1])
         return lambda: (visits, False)
     process = worker.process
     answer: dict[str, bytes] = {}
@@ -175,6 +217,7 @@ def start_order(
             except (pickle.UnpicklingError, EOFError, ValueError, IndexError, TypeError):
                 pass
             else:
+                _remember(key, visits, job[1])
                 return visits, True
         return _order(job), False  # the worker failed: its error is in answer["err"]; order here
 

@@ -176,6 +176,35 @@ def _same_visits(a: list[Visit], b: list[Visit]) -> bool:
     )
 
 
+@pytest.fixture(autouse=True)
+def _fresh_orders() -> None:
+    """Each test sees the search happen: no order remembered from another test's job."""
+    from planner.order_worker import forget_orders
+
+    forget_orders()
+
+
+def test_the_same_job_again_gets_the_remembered_order_without_a_second_search(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A re-plan of a layout, or the verification's straight-only baseline of the plan it checks, asks for the
+    order of the same nodes: it is answered from memory (no worker is started); other nodes are searched."""
+    from planner import order_worker
+
+    monkeypatch.setattr(order_worker, "WORKER_MIN_NODES", 1)
+    nodes, start = _worker_job(30)
+    first, in_worker = order_worker.start_order("nearest", nodes, start, [], 10.0)()
+    assert in_worker
+
+    def no_worker() -> None:
+        raise AssertionError("a second search was started")
+
+    monkeypatch.setattr(order_worker.Worker, "start", staticmethod(no_worker))
+    again, in_worker = order_worker.start_order("nearest", nodes, start, [], 10.0)()
+    assert not in_worker and _same_visits(again, first)
+    moved = [Node(nd.component_id, nd.end_a_m + 0.01, nd.end_b_m, index=nd.index) if k == 0 else nd for k, nd in enumerate(nodes)]
+    with pytest.raises(AssertionError, match="second search"):
+        order_worker.start_order("nearest", moved, start, [], 10.0)()
+
+
 def _worker_job(n: int) -> tuple[list[Node], np.ndarray]:
     rng = np.random.default_rng(5)
     return random_nodes(rng, n), np.zeros(3)
