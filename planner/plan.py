@@ -202,10 +202,10 @@ def plan_to_json(plan: Plan) -> str:
     """``plan_to_dict(plan)`` as JSON text: one line per pose, segment and order step.
 
     The same JSON values and key order as ``json.dumps(plan_to_dict(plan))`` (numbers
-    may be spelt differently, ``1e-5`` for ``1e-05``), written about twenty times
-    faster than the indented dump (565,000 poses: 1 s, not 20): pose numbers are
-    formatted from the arrays by :func:`_number_rows`, not one Python float at a time,
-    and ids are escaped once each.
+    may be spelt differently, ``1e-5`` for ``1e-05``), written far faster than the
+    indented dump (565,000 poses: 1.6 s; the indented dump took 15.6 s for 400,000):
+    pose numbers are formatted from the arrays by :func:`_number_rows`, not one
+    Python float at a time, and ids are escaped once each.
     """
     encode = json.JSONEncoder(ensure_ascii=False).encode
     doc = plan_to_dict(plan, with_poses=False)
