@@ -84,6 +84,7 @@ def lag_response(c_ppm: ArrayLike, dt_s: float, t90_s: float, y0_ppm: float = 0.
         return u.copy()
     a = math.exp(-float(dt_s) / tau)
     from scipy.signal import lfilter  # on first use: scipy.signal costs ~0.35 s at start-up, and planning never filters
+
     if y0_ppm == 0.0:
         return np.asarray(lfilter([1.0 - a], [1.0, -a], u, axis=-1), dtype=np.float64)
     zi = np.full((*u.shape[:-1], 1), a * y0_ppm)

@@ -47,6 +47,7 @@ def register(c_tip_ppm: ArrayLike, dt_s: float, sensor: SensorProfile) -> FloatA
     if a == 0.0:
         return u.copy()
     from scipy.signal import lfilter  # on first use: scipy.signal costs ~0.35 s at start-up, and planning never filters
+
     return np.asarray(lfilter([1.0 - a], [1.0, -a], u, axis=-1), dtype=np.float64)
 
 

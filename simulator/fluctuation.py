@@ -25,6 +25,7 @@ def ar1_noise(rng: np.random.Generator, shape: tuple[int, ...], dt_s: float, cor
     phi = math.exp(-dt_s / correlation_time_s)
     eta0 = rng.standard_normal((*shape[:-1], 1))
     from scipy.signal import lfilter  # on first use: scipy.signal costs ~0.35 s at start-up, and planning never filters
+
     y, _ = lfilter([math.sqrt(1 - phi * phi)], [1.0, -phi], w, axis=-1, zi=phi * eta0)
     return np.asarray(y, dtype=np.float64)
 
