@@ -10,7 +10,7 @@ Strategies:
 - ``nearest``: greedy edges on a KD-tree, then 2-opt, Or-opt and Or-3opt moves on
   candidate neighbour lists with don't-look bits, then an iterated local search
   (a fixed, seeded number of local double-bridge kicks, each kept only if the path
-  got shorter) that takes the order from ~6.5 % to ~2.7 % above LKH-3's;
+  got shorter) that takes the order from 6-7 % to 2.4-3.7 % above LKH-3's;
 - ``bottom_up``: thick height layers, each solved like ``nearest`` as a path that
   starts where the previous layer ended;
 - ``manual``: the layout's order, or its ``order_hint`` s where given (each pipe
@@ -544,8 +544,9 @@ def _local_search(
 
 
 KICKS_PER_NODE = 1
-"""Perturbations tried per node after the local search has converged (:func:`_kick_and_search`): on the
-generated plants the first kick per node takes the order from ~6.5 % to ~2.7 % above LKH-3's (bench/bench_planner.py)."""
+"""Perturbations tried per node after the local search has converged (:func:`_kick_and_search`): at 5,000
+fittings they take the order from 6.8 % to 2.7 % above a 1,000-trial LKH-3 run (3.7 % above LKH at its default);
+docs/planning.md."""
 KICKS_SMALL = 2500
 """Small layouts get up to two kicks per node, up to this many in all: they cost little there."""
 
