@@ -168,6 +168,22 @@ class Worker:
             self.process.wait()
 
 
+class PendingOrder:
+    """Stage 2 under way: calling it waits for the visits and says whether a worker computed them."""
+
+    def __init__(self, collect: Callable[[], tuple[list[Visit], bool]], searching: bool) -> None:
+        self._collect = collect
+        self.searching = searching
+        """A worker process is searching now (the caller may leave it a core)."""
+
+    def __call__(self) -> tuple[list[Visit], bool]:
+        return self._collect()
+
+
+def _ready(visits: list[Visit]) -> PendingOrder:
+    return PendingOrder(lambda: (visits, False), searching=False)
+
+
 def start_order(
     strategy: str,
     nodes: Sequence[Node],
@@ -175,7 +191,7 @@ def start_order(
     links: Sequence[Link],
     budget_s: float,
     worker: Worker | None = None,
-) -> Callable[[], tuple[list[Visit], bool]]:
+) -> PendingOrder:
     """Start ordering; the returned call waits for the visits and says whether a worker computed them.
 
     ``worker``: one started beforehand (:meth:`Worker.start`) for a large layout; the
@@ -183,18 +199,16 @@ def start_order(
     """
     job: Job = (strategy, list(nodes), start_m, list(links), budget_s)
     if not uses_worker(strategy, len(nodes)):
-        visits = _order(job)
-        return lambda: (visits, False)
+        return _ready(_order(job))
     key = _job_key(job)
     known = _remembered(key)
     if known is not None:
-        reused = from_answer(known, job[1])
-        return lambda: (reused, False)
+        return _ready(from_answer(known, job[1]))
     worker = worker or Worker.start()
     if worker is None:  # no processes allowed here: order in-process
         visits = _order(job)
         _remember(key, visits, job[1])
-        return lambda: (visits, False)
+        return _ready(visits)
     process = worker.process
     answer: dict[str, bytes] = {}
 
@@ -221,7 +235,7 @@ def start_order(
                 return visits, True
         return _order(job), False  # the worker failed: its error is in answer["err"]; order here
 
-    return collect
+    return PendingOrder(collect, searching=True)
 
 
 def main() -> int:

@@ -33,8 +33,8 @@ from planner.layout import LayoutFile
 from planner.leak_ensemble import Site, feature_site, run_site
 from planner.linking import Transit, TransitOptions, order_segments, plan_transits
 from planner.model import FittingSpec, Layout, PipeSpec, check_fitting_types, resolve_layout
-from planner.order_worker import Worker, start_order, uses_worker
-from planner.ordering import STRATEGIES, Node, Visit
+from planner.order_worker import PendingOrder, Worker, start_order, uses_worker
+from planner.ordering import STRATEGIES, Node
 from planner.plan import OrderStep, Plan, Segment, pose_steps
 from planner.speeds import SpeedDesign, SpeedDesigner
 from rules.table import TABLE_SENSOR
@@ -247,13 +247,9 @@ class _Assembler:
         return pos, pointing, v, t, seg_of_pose, comp, feat, segments
 
 
-OrderCollector = Callable[[], tuple[list[Visit], bool]]
-"""Waits for stage 2's visits; says whether a worker process computed them."""
-
-
 def _start_order(
     layout: Layout, fitting_types: Mapping[str, FittingType], options: PlanOptions, worker: Worker | None = None
-) -> OrderCollector:
+) -> PendingOrder:
     nodes, links = layout_nodes(layout, fitting_types)
     strategy = options.strategy or layout.strategy
     return start_order(strategy, nodes, layout.start_world_m, links, options.order_time_budget_s, worker)
@@ -299,7 +295,7 @@ def plan_world(
     options: PlanOptions,
     progress: Progress = _noop,
     layout_data: dict[str, Any] | None = None,
-    order: OrderCollector | None = None,
+    order: PendingOrder | None = None,
 ) -> Plan:
     """Stages 2-4 and the speeds for a layout in the world frame.
 
@@ -313,8 +309,7 @@ def plan_world(
     collect_order = order or _start_order(layout, world.fitting_types, options)
     t1 = time.perf_counter()
     # The order worker's search is the longer of the two on a large layout: generation leaves it a core.
-    worker_busy = uses_worker(strategy, len(layout.components))
-    raw, gen_warnings, obstacles = _generate(layout, world, options, threads=1 if worker_busy else 2)
+    raw, gen_warnings, obstacles = _generate(layout, world, options, threads=1 if collect_order.searching else 2)
     reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation, world)
     progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")
     visits, in_worker = collect_order()

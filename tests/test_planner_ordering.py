@@ -191,14 +191,18 @@ def test_the_same_job_again_gets_the_remembered_order_without_a_second_search(mo
 
     monkeypatch.setattr(order_worker, "WORKER_MIN_NODES", 1)
     nodes, start = _worker_job(30)
-    first, in_worker = order_worker.start_order("nearest", nodes, start, [], 10.0)()
+    pending = order_worker.start_order("nearest", nodes, start, [], 10.0)
+    assert pending.searching  # generation leaves the worker a core meanwhile
+    first, in_worker = pending()
     assert in_worker
 
     def no_worker() -> None:
         raise AssertionError("a second search was started")
 
     monkeypatch.setattr(order_worker.Worker, "start", staticmethod(no_worker))
-    again, in_worker = order_worker.start_order("nearest", nodes, start, [], 10.0)()
+    pending = order_worker.start_order("nearest", nodes, start, [], 10.0)
+    assert not pending.searching
+    again, in_worker = pending()
     assert not in_worker and _same_visits(again, first)
     moved = [Node(nd.component_id, nd.end_a_m + 0.01, nd.end_b_m, index=nd.index) if k == 0 else nd for k, nd in enumerate(nodes)]
     with pytest.raises(AssertionError, match="second search"):
