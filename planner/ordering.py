@@ -10,7 +10,7 @@ Strategies:
 - ``nearest``: greedy edges on a KD-tree, then 2-opt, Or-opt and Or-3opt moves on
   candidate neighbour lists with don't-look bits, then an iterated local search
   (a fixed, seeded number of local double-bridge kicks, each kept only if the path
-  got shorter) that takes the order from 6-7 % to 2.4-3.7 % above LKH-3's;
+  got shorter, or only a little longer) that takes the order from 6-8 % to 2.2-3.2 % above LKH-3's;
 - ``bottom_up``: thick height layers, each solved like ``nearest`` as a path that
   starts where the previous layer ended;
 - ``manual``: the layout's order, or its ``order_hint`` s where given (each pipe
@@ -545,8 +545,8 @@ def _local_search(
 
 KICKS_PER_NODE = 1
 """Perturbations tried per node after the local search has converged (:func:`_kick_and_search`): at 5,000
-fittings they take the order from 6.8 % to 2.7 % above a 1,000-trial LKH-3 run (3.7 % above LKH at its default);
-docs/planning.md."""
+fittings they take the order from 7.8 % to 3.2 % above LKH-3 at its default strength (2.3 % above a 1,000-trial
+run); docs/planning.md."""
 KICKS_SMALL = 2500
 """Small layouts get up to two kicks per node, up to this many in all: they cost little there."""
 
@@ -557,11 +557,16 @@ def _kick_count(n: int) -> int:
 
 KICK_SPAN = 30
 """Longest block a perturbation moves, in nodes."""
+ACCEPT_WORSE_SHARE = 0.5
+"""A kick that lengthens the path by less than this share of its median transit edge is kept too (the best path
+seen is returned): a walk over near-equal paths leaves local optima that strict acceptance stays in. At 5,000
+fittings 454.5 -> 452.4 m; over three seeds 0.65 % shorter on average than strict acceptance."""
 
 
 def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kicks: int, deadline: float, seed: int = 0) -> int:
     """Iterated local search: move a random block ahead of its predecessor (a local double bridge), search locally
-    from the cut points, keep the result only if the path got shorter; returns the kicks kept.
+    from the cut points, keep the result if the path got shorter or only a little longer
+    (:data:`ACCEPT_WORSE_SHARE`), and end on the shortest path seen; returns the kicks kept.
 
     The local moves alone stop in a local optimum that a double bridge cannot be
     reached from by any improving step; a fixed number of kicks from a seeded
@@ -569,6 +574,7 @@ def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kick
     deadline only stops a very slow machine early.
     """
     import random
+    import statistics
     import time
 
     n = tour.n
@@ -578,6 +584,9 @@ def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kick
     _add_long_range_neighbours(tour, near, start_near)
     rng = random.Random(seed)
     kept = 0
+    tolerance_m = ACCEPT_WORSE_SHARE * statistics.median(tour.edge(i) for i in range(n))
+    cur = best = 0.0
+    best_state = (tour.order[:], tour.rev[:])
     for k in range(kicks):
         if k % 64 == 0 and time.perf_counter() > deadline:
             break
@@ -596,12 +605,18 @@ def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kick
         tour.move_block(p2 + 1, p3 - p2, p1, False)
         # Without Or-3opt, the costliest move: 1.7 times the kicks in the same time, for about the same gain.
         touched = _local_search(tour, near, start_near, seeds, deadline, or3=False)
-        if tour.change_m < -_EPS:
+        if tour.change_m < tolerance_m:
             kept += 1
+            cur += tour.change_m
+            if cur < best - 1e-12:
+                best = cur
+                best_state = (tour.order[:], tour.rev[:])
             continue
         lo, hi = (max(p1, 0), p3) if touched is None else (min(max(p1, 0), touched[0]), max(p3, touched[1]))
         tour.order, tour.rev = saved_order, saved_rev
         tour.refresh(lo - 1, hi + 1)
+    tour.order, tour.rev = best_state
+    tour.refresh(0, n - 1)
     return kept
 
 
