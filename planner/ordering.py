@@ -265,50 +265,37 @@ MAX_BLOCK = 3
 def _two_opt(t: _Tour, i: int, near: list[list[int]], start_near: list[int]) -> tuple[int, int] | None:
     """Best-first 2-opt on edge e_i using candidates near both its ends; returns the changed range."""
     n = t.n
-    # (t.role, t.entry, t.exit and t.edge inlined, same arithmetic: with the kicks this is most of the order's time)
-    pos, order, rev, pts, dist, start = t.pos, t.order, t.rev, t.pts, math.dist, t.start
-
-    def entry(p: int) -> tuple[float, ...]:
-        return start if p < 0 else pts[order[p] + n] if rev[p] else pts[order[p]]
-
-    def exit_(p: int) -> tuple[float, ...]:
-        return start if p < 0 else pts[order[p]] if rev[p] else pts[order[p] + n]
-
-    a, b = exit_(i - 1), entry(i)
-    dab = dist(a, b)
-    cands_a = start_near if i == 0 else near[order[i - 1] + (0 if rev[i - 1] else n)]
+    a, b = t.exit(i - 1), t.entry(i)
+    dab = math.dist(a, b)
+    cands_a = start_near if i == 0 else near[t.order[i - 1] + (0 if t.rev[i - 1] else n)]
     for c in cands_a:  # new edge (a, c): c must be an exit
-        q = pos[c % n]
-        if (c >= n) == rev[q]:  # an entry
+        q, is_entry = t.role(c)
+        if is_entry:
             continue
         if q >= i:  # reverse i..q
-            if q + 1 < n:
-                after = entry(q + 1)
-                delta = dist(a, exit_(q)) + dist(b, after) - dab - dist(exit_(q), after)
-            else:
-                delta = dist(a, exit_(q)) + 0.0 - dab - 0.0
+            delta = math.dist(a, t.exit(q)) + (math.dist(b, t.entry(q + 1)) if q + 1 < n else 0.0) - dab - t.edge(q + 1)
             if delta < -_EPS:
                 t.change_m += delta
                 t.reverse(i, q)
                 return i, q
         elif q + 1 <= i - 1:  # reverse q+1..i-1
-            delta = dist(exit_(q), a) + dist(entry(q + 1), b) - dist(exit_(q), entry(q + 1)) - dab
+            delta = math.dist(t.exit(q), a) + math.dist(t.entry(q + 1), b) - t.edge(q + 1) - dab
             if delta < -_EPS:
                 t.change_m += delta
                 t.reverse(q + 1, i - 1)
                 return q + 1, i - 1
-    for c in near[order[i] + (n if rev[i] else 0)]:  # new edge (b, c): c must be an entry
-        q = pos[c % n]
-        if (c >= n) != rev[q]:  # an exit
+    for c in near[t.order[i] + (n if t.rev[i] else 0)]:  # new edge (b, c): c must be an entry
+        q, is_entry = t.role(c)
+        if not is_entry:
             continue
         if q > i:  # reverse i..q-1
-            delta = dist(a, exit_(q - 1)) + dist(b, entry(q)) - dab - dist(exit_(q - 1), entry(q))
+            delta = math.dist(a, t.exit(q - 1)) + math.dist(b, t.entry(q)) - dab - t.edge(q)
             if delta < -_EPS:
                 t.change_m += delta
                 t.reverse(i, q - 1)
                 return i, q - 1
         elif q < i:  # reverse q..i-1
-            delta = dist(exit_(q - 1), a) + dist(entry(q), b) - dist(exit_(q - 1), entry(q)) - dab
+            delta = math.dist(t.exit(q - 1), a) + math.dist(t.entry(q), b) - t.edge(q) - dab
             if delta < -_EPS:
                 t.change_m += delta
                 t.reverse(q, i - 1)
