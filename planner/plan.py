@@ -116,14 +116,19 @@ def _rounded(a: FloatArray) -> list[Any]:
     return list(np.round(np.asarray(a, dtype=np.float64), 9).tolist())
 
 
+def _pose_numbers(plan: Plan) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The numbers the plan file gives each pose, rounded to 9 decimals: positions ``(N, 3)``, wxyz ``(N, 4)`` in
+    one hemisphere, speeds ``(N,)`` and times ``(N,)``."""
+    q = quats_in_one_hemisphere(plan.wxyz) if plan.n_poses else plan.wxyz
+    columns = (plan.positions_world_m.reshape(-1, 3), q.reshape(-1, 4), plan.v_m_s, plan.t_s)
+    p, w, v, t = (np.asarray(np.round(a, 9), dtype=np.float64) for a in columns)
+    return p, w, v, t
+
+
 def _pose_columns(plan: Plan) -> tuple[list[Any], ...]:
     """Per-pose columns as Python lists: positions, wxyz, speeds, times, segments, component and feature ids."""
-    q = quats_in_one_hemisphere(plan.wxyz) if plan.n_poses else plan.wxyz
     return (
-        _rounded(plan.positions_world_m.reshape(-1, 3)),
-        _rounded(q.reshape(-1, 4)),
-        _rounded(plan.v_m_s),
-        _rounded(plan.t_s),
+        *(a.tolist() for a in _pose_numbers(plan)),
         np.asarray(plan.segment_of_pose, dtype=np.int64).tolist(),
         list(plan.component_of_pose),
         list(plan.feature_of_pose),
@@ -211,9 +216,7 @@ def plan_to_json(plan: Plan) -> str:
     doc = plan_to_dict(plan, with_poses=False)
     columns = (plan.positions_world_m, plan.wxyz, plan.v_m_s, plan.t_s)
     if all(np.isfinite(a).all() for a in columns):
-        q = quats_in_one_hemisphere(plan.wxyz) if plan.n_poses else plan.wxyz
-        numbers = [_number_rows(np.round(a, 9)) for a in (plan.positions_world_m.reshape(-1, 3), q.reshape(-1, 4))]
-        numbers += [_number_rows(np.round(a, 9)) for a in (plan.v_m_s, plan.t_s)]
+        numbers = [_number_rows(a) for a in _pose_numbers(plan)]
         escaped = {x: encode(x) for x in {*plan.component_of_pose, *plan.feature_of_pose}}
         ids = [list(map(escaped.__getitem__, plan.component_of_pose)), list(map(escaped.__getitem__, plan.feature_of_pose))]
         segment = np.asarray(plan.segment_of_pose, dtype=np.int64).tolist()
