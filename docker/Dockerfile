@@ -23,7 +23,13 @@ COPY server ./server
 COPY web ./web
 COPY examples ./examples
 COPY docker/start.sh ./docker/start.sh
-RUN pip install . && chmod 0755 /app/docker/start.sh
+# The order's search is a C extension (planner/_tour_search.c): the compiler is there for the build only.
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends gcc libc6-dev \
+ && pip install . \
+ && apt-get purge -y --auto-remove gcc libc6-dev \
+ && rm -rf /var/lib/apt/lists/* \
+ && chmod 0755 /app/docker/start.sh
 
 # Run as an unprivileged user; /data holds a SQLite database when no PostgreSQL is given.
 RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin sniffpath \

@@ -10,7 +10,8 @@ Strategies:
 - ``nearest``: greedy edges on a KD-tree, then 2-opt, Or-opt and Or-3opt moves on
   candidate neighbour lists with don't-look bits, then an iterated local search
   (a fixed, seeded number of local double-bridge kicks, each kept only if the path
-  got shorter, or only a little longer) that takes the order from 6-8 % to 2.2-3.2 % above LKH-3's;
+  got shorter, or only a little longer) that takes the order from 6-8 % to about 1.2-2 % above
+  LKH-3's; the moves and kicks run compiled (:mod:`planner.tour_search`);
 - ``bottom_up``: thick height layers, each solved like ``nearest`` as a path that
   starts where the previous layer ended;
 - ``manual``: the layout's order, or its ``order_hint`` s where given (each pipe
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from planner import tour_search
 from planner.chains import Link, chains
 from sniffpath.conventions import FloatArray
 
@@ -56,22 +58,33 @@ class _Tour:
     Endpoint ids: ``k`` is node k's end a, ``k + n`` its end b (equal points for a
     fitting). ``entry(p)`` / ``exit(p)`` give the points at tour position p
     (p = -1 is the start). Transit edge ``e_i`` joins ``exit(i - 1)`` and ``entry(i)``.
+    The moves run on the tour's arrays in :mod:`planner.tour_search`.
     """
 
     def __init__(self, start_m: FloatArray, order: list[int], rev: list[bool], nodes: Sequence[Node]) -> None:
         self.n = len(nodes)
         self.start = tuple(float(x) for x in start_m)
+        self.start_m = np.array(self.start, dtype=np.float64)
         self.order = list(order)
         self.rev = list(rev)
-        self.pts = [tuple(map(float, nd.end_a_m)) for nd in nodes] + [tuple(map(float, nd.end_b_m)) for nd in nodes]
+        self.pts_m = np.array([nd.end_a_m for nd in nodes] + [nd.end_b_m for nd in nodes], dtype=np.float64).reshape(-1, 3)
+        """``(2n, 3)``: row k node k's end a, row k + n its end b."""
+        self.pts = [tuple(p) for p in self.pts_m.tolist()]
         self.pos = [0] * self.n
         self.refresh(0, self.n - 1)
-        self.change_m = 0.0
-        """Sum of the length changes of the moves applied since it was last reset (the kicks' acceptance test)."""
 
     def refresh(self, lo: int, hi: int) -> None:
         for p in range(max(lo, 0), min(hi, self.n - 1) + 1):
             self.pos[self.order[p]] = p
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the order ``(n,)`` int32 and the directions ``(n,)`` uint8, for the compiled search."""
+        return np.array(self.order, dtype=np.int32), np.array(self.rev, dtype=np.uint8)
+
+    def set_arrays(self, order: np.ndarray, rev: np.ndarray) -> None:
+        self.order = order.tolist()
+        self.rev = rev.astype(bool).tolist()
+        self.refresh(0, self.n - 1)
 
     def entry(self, p: int) -> tuple[float, ...]:
         if p < 0:
@@ -85,42 +98,12 @@ class _Tour:
         k = self.order[p]
         return self.pts[k] if self.rev[p] else self.pts[k + self.n]
 
-    def role(self, endpoint: int) -> tuple[int, bool]:
-        """(tour position, is_entry) of an endpoint id."""
-        k = endpoint % self.n
-        p = self.pos[k]
-        return p, (endpoint >= self.n) == self.rev[p]
-
     def edge(self, i: int) -> float:
         """Length of transit edge e_i (0 past the end)."""
         return math.dist(self.exit(i - 1), self.entry(i)) if i < self.n else 0.0
 
     def length(self) -> float:
         return sum(self.edge(i) for i in range(self.n))
-
-    def reverse(self, i: int, j: int) -> None:
-        """Reverse positions i..j inclusive (each node's direction flips)."""
-        if j <= i:
-            if j == i:
-                self.rev[i] = not self.rev[i]
-            return
-        self.order[i : j + 1] = self.order[i : j + 1][::-1]
-        self.rev[i : j + 1] = [not r for r in self.rev[i : j + 1][::-1]]
-        self.refresh(i, j)
-
-    def move_block(self, i: int, length: int, g: int, flip: bool) -> None:
-        """Move positions i..i+length-1 to just after position g (g outside the block), flipped if asked."""
-        block = self.order[i : i + length]
-        brev = self.rev[i : i + length]
-        if flip:
-            block = block[::-1]
-            brev = [not r for r in brev[::-1]]
-        del self.order[i : i + length]
-        del self.rev[i : i + length]
-        ins = g + 1 if g < i else g + 1 - length
-        self.order[ins:ins] = block
-        self.rev[ins:ins] = brev
-        self.refresh(min(i, ins), max(i + length, ins + length))
 
 
 def _nearest_neighbour(start_m: FloatArray, nodes: Sequence[Node]) -> tuple[list[int], list[bool]]:
@@ -257,134 +240,6 @@ def _nearest_unvisited(tree: cKDTree, here: FloatArray, visited: list[bool], par
         k *= 4
 
 
-_EPS = 1e-12
-MAX_BLOCK = 3
-"""Or-opt moves blocks of up to this many nodes (chains count as one node)."""
-
-
-def _two_opt(t: _Tour, i: int, near: list[list[int]], start_near: list[int]) -> tuple[int, int] | None:
-    """Best-first 2-opt on edge e_i using candidates near both its ends; returns the changed range."""
-    n = t.n
-    a, b = t.exit(i - 1), t.entry(i)
-    dab = math.dist(a, b)
-    cands_a = start_near if i == 0 else near[t.order[i - 1] + (0 if t.rev[i - 1] else n)]
-    for c in cands_a:  # new edge (a, c): c must be an exit
-        q, is_entry = t.role(c)
-        if is_entry:
-            continue
-        if q >= i:  # reverse i..q
-            delta = math.dist(a, t.exit(q)) + (math.dist(b, t.entry(q + 1)) if q + 1 < n else 0.0) - dab - t.edge(q + 1)
-            if delta < -_EPS:
-                t.change_m += delta
-                t.reverse(i, q)
-                return i, q
-        elif q + 1 <= i - 1:  # reverse q+1..i-1
-            delta = math.dist(t.exit(q), a) + math.dist(t.entry(q + 1), b) - t.edge(q + 1) - dab
-            if delta < -_EPS:
-                t.change_m += delta
-                t.reverse(q + 1, i - 1)
-                return q + 1, i - 1
-    for c in near[t.order[i] + (n if t.rev[i] else 0)]:  # new edge (b, c): c must be an entry
-        q, is_entry = t.role(c)
-        if not is_entry:
-            continue
-        if q > i:  # reverse i..q-1
-            delta = math.dist(a, t.exit(q - 1)) + math.dist(b, t.entry(q)) - dab - t.edge(q)
-            if delta < -_EPS:
-                t.change_m += delta
-                t.reverse(i, q - 1)
-                return i, q - 1
-        elif q < i:  # reverse q..i-1
-            delta = math.dist(t.exit(q - 1), a) + math.dist(t.entry(q), b) - t.edge(q) - dab
-            if delta < -_EPS:
-                t.change_m += delta
-                t.reverse(q, i - 1)
-                return q, i - 1
-    return None
-
-
-def _or_opt(t: _Tour, i: int, near: list[list[int]]) -> tuple[int, int] | None:
-    """Move the block starting at position i (1..MAX_BLOCK nodes) next to a neighbour, either way round."""
-    n = t.n
-    pos, order, rev, pts, dist = t.pos, t.order, t.rev, t.pts, math.dist  # t.role, t.entry, t.exit inlined below
-    for length in range(1, MAX_BLOCK + 1):
-        j = i + length - 1
-        if j >= n:
-            break
-        prev_out, b, e = t.exit(i - 1), t.entry(i), t.exit(j)
-        nxt = t.entry(j + 1) if j + 1 < n else None
-        gain = math.dist(prev_out, b) + (math.dist(e, nxt) - math.dist(prev_out, nxt) if nxt is not None else 0.0)
-        ends = ((b, near[t.order[i] + (n if t.rev[i] else 0)], True), (e, near[t.order[j] + (0 if t.rev[j] else n)], False))
-        for _point, cands, near_entry in ends:
-            for c in cands:
-                q = pos[c % n]
-                is_entry = (c >= n) == rev[q]
-                # The insertion edge is (exit(g), entry(g + 1)).
-                if near_entry:
-                    g, flip = (q, False) if not is_entry else (q - 1, True)
-                else:
-                    g, flip = (q - 1, False) if is_entry else (q, True)
-                if i - 1 <= g <= j:
-                    continue
-                g_out = t.start if g < 0 else pts[order[g]] if rev[g] else pts[order[g] + n]
-                g_in = None if g + 1 >= n else pts[order[g + 1] + n] if rev[g + 1] else pts[order[g + 1]]
-                first, last = (e, b) if flip else (b, e)
-                cost = dist(g_out, first) + (dist(last, g_in) - dist(g_out, g_in) if g_in is not None else 0.0)
-                if cost - gain < -_EPS:
-                    t.change_m += cost - gain
-                    t.move_block(i, length, g, flip)
-                    return min(i, g), max(j, g + 1)
-    return None
-
-
-def _segment_insertion(t: _Tour, i: int, near: list[list[int]], start_near: list[int]) -> tuple[int, int] | None:
-    """Or-3opt: cut edge e_i = (A, B) and splice in a segment of any length, either way round.
-
-    The segment's first pose must be a neighbour of A and its last one of B (or the
-    other way round, reversed), so candidates come from the two neighbour lists.
-    """
-    n = t.n
-    if i >= n:
-        return None
-    A, B = t.exit(i - 1), t.entry(i)
-    dab = math.dist(A, B)
-    near_a = start_near if i == 0 else near[t.order[i - 1] + (0 if t.rev[i - 1] else n)]
-    near_b = near[t.order[i] + (n if t.rev[i] else 0)]
-    # A and B are joined by an edge, so each one's neighbours serve for the other too.
-    # A segment runs from an entry (its tour neighbour before it is P) to an exit (N after it):
-    # per candidate its position, that outside neighbour, the edge to it, and its distances to A and B.
-    starts: list[tuple[int, tuple[float, ...], float, float, float]] = []
-    ends: list[tuple[int, tuple[float, ...] | None, float, float, float]] = []
-    seen: list[tuple[bool, int]] = []  # (is an entry, index in starts or ends), in candidate order
-    # (t.role, t.entry and t.exit inlined: this loop is most of the order's time)
-    pos, order, rev, pts, dist = t.pos, t.order, t.rev, t.pts, math.dist
-    for cand in dict.fromkeys(near_a + near_b):
-        p = pos[cand % n]
-        pt = pts[cand]
-        if (cand >= n) == rev[p]:  # an entry
-            before = t.start if p == 0 else pts[order[p - 1]] if rev[p - 1] else pts[order[p - 1] + n]
-            seen.append((True, len(starts)))
-            starts.append((p, before, dist(before, pt), dist(A, pt), dist(pt, B)))
-        else:
-            after = None if p + 1 >= n else pts[order[p + 1] + n] if rev[p + 1] else pts[order[p + 1]]
-            seen.append((False, len(ends)))
-            ends.append((p, after, dist(pt, after) if after else 0.0, dist(A, pt), dist(pt, B)))
-    for is_entry, k in seen:
-        # From an entry: A -> entry(q) ... exit(r) -> B; from an exit, the segment reversed.
-        for other in range(len(ends) if is_entry else len(starts)):
-            q, P, link_q, a_q, q_b = starts[k if is_entry else other]
-            r, N, link_r, a_r, r_b = ends[other if is_entry else k]
-            if r < q or not (i < q or i > r + 1):
-                continue
-            removed = link_q + link_r + dab
-            added = (math.dist(P, N) if N else 0.0) + (a_q + r_b if is_entry else a_r + q_b)
-            if added - removed < -_EPS:
-                t.change_m += added - removed
-                t.move_block(q, r - q + 1, i - 1, not is_entry)
-                return min(q, i - 1), max(r + 1, i)
-    return None
-
-
 def _best_split(t: _Tour) -> bool:
     """Try every split of the path into P + Q and re-join it as Q + P with either part reversed.
 
@@ -462,7 +317,7 @@ def _add_long_range_neighbours(
 def _neighbour_lists(tour: _Tour, neighbours: int = 10) -> tuple[list[list[int]], list[int]]:
     """Each endpoint's nearest endpoints of other nodes, and the start's: they depend on the points only."""
     n = tour.n
-    pts = np.array(tour.pts)
+    pts = tour.pts_m
     tree = cKDTree(pts)
     k = min(neighbours + 1, len(pts))
     _, idx = tree.query(pts, k=k)
@@ -478,8 +333,6 @@ def _improve(
 
     ``lists``: :func:`_neighbour_lists` computed beforehand (rounds of one solve share them).
     """
-    import time
-
     n = tour.n
     if n < 2:
         return False
@@ -487,59 +340,24 @@ def _improve(
     # Each round adds its own long-range candidates (the entries are replaced, not extended in place).
     near, start_near = list(base_near), list(base_start_near)
     _add_long_range_neighbours(tour, near, start_near)
-    return _local_search(tour, near, start_near, list(range(n)), time.perf_counter() + time_budget_s) is not None
+    order, rev = tour.arrays()
+    candidates = tour_search.Candidates.from_lists(near, start_near)
+    moved, _ = tour_search.local_search(
+        tour.pts_m, tour.start_m, order, rev, candidates, np.arange(n, dtype=np.int32), time_budget_s
+    )
+    tour.set_arrays(order, rev)
+    return moved
 
 
-def _local_search(
-    tour: _Tour, near: list[list[int]], start_near: list[int], seeds: list[int], deadline: float, or3: bool = True
-) -> tuple[int, int] | None:
-    """The moves of :func:`_improve` from the nodes ``seeds`` until none helps; the range of positions changed, if any."""
-    import time
-    from collections import deque
-
-    n = tour.n
-    queue = deque(seeds)
-    queued = [False] * n
-    for node in seeds:
-        queued[node] = True
-    steps = 0
-    touched: tuple[int, int] | None = None
-    while queue:
-        steps += 1
-        if steps % 256 == 0 and time.perf_counter() > deadline:
-            break
-        node = queue.popleft()
-        queued[node] = False
-        p = tour.pos[node]
-        changed = (
-            _two_opt(tour, p, near, start_near)
-            or (p + 1 < n and _two_opt(tour, p + 1, near, start_near))
-            or _or_opt(tour, p, near)
-            or (or3 and (_segment_insertion(tour, p, near, start_near) or _segment_insertion(tour, p + 1, near, start_near)))
-        )
-        if changed:
-            lo, hi = changed
-            touched = (lo, hi) if touched is None else (min(lo, touched[0]), max(hi, touched[1]))
-            for q in (lo - 1, lo, hi, hi + 1, p):
-                if 0 <= q < n and not queued[tour.order[q]]:
-                    queued[tour.order[q]] = True
-                    queue.append(tour.order[q])
-            if not queued[node]:
-                queued[node] = True
-                queue.append(node)
-    return touched
-
-
-KICKS_PER_NODE = 1
+KICKS_PER_NODE = 5
 """Perturbations tried per node after the local search has converged (:func:`_kick_and_search`): at 5,000
-fittings they take the order from 7.8 % to 3.2 % above LKH-3 at its default strength (2.3 % above a 1,000-trial
-run); docs/planning.md."""
-KICKS_SMALL = 2500
-"""Small layouts get up to two kicks per node, up to this many in all: they cost little there."""
+fittings 1.7-2.2 % above LKH-3 at its default strength over five seeds, in about 0.5 s (docs/planning.md)."""
+KICKS_MIN = 2500
+"""Small layouts get at least this many kicks: a few milliseconds there."""
 
 
 def _kick_count(n: int) -> int:
-    return max(KICKS_PER_NODE * n, min(2 * n, KICKS_SMALL))
+    return max(KICKS_PER_NODE * n, KICKS_MIN)
 
 
 KICK_SPAN = 30
@@ -560,7 +378,6 @@ def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kick
     generator (not a time limit) keeps the order the same on every machine. The
     deadline only stops a very slow machine early.
     """
-    import random
     import statistics
     import time
 
@@ -569,41 +386,21 @@ def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kick
         return 0
     near, start_near = list(lists[0]), list(lists[1])
     _add_long_range_neighbours(tour, near, start_near)
-    rng = random.Random(seed)
-    kept = 0
     tolerance_m = ACCEPT_WORSE_SHARE * statistics.median(tour.edge(i) for i in range(n))
-    cur = best = 0.0
-    best_state = (tour.order[:], tour.rev[:])
-    for k in range(kicks):
-        if k % 64 == 0 and time.perf_counter() > deadline:
-            break
-        # A C B D from A B C D: B = p1+1..p2, C = p2+1..p3; p1 = -1 cuts at the start.
-        p1 = rng.randrange(-1, n - 3)
-        p2 = min(p1 + rng.randint(1, KICK_SPAN), n - 2)
-        p3 = min(p2 + rng.randint(1, KICK_SPAN), n - 1)
-        a, b_in, b_out = tour.exit(p1), tour.entry(p1 + 1), tour.exit(p2)
-        c_in, c_out = tour.entry(p2 + 1), tour.exit(p3)
-        d_in = tour.entry(p3 + 1) if p3 + 1 < n else None
-        removed = math.dist(a, b_in) + math.dist(b_out, c_in) + (math.dist(c_out, d_in) if d_in else 0.0)
-        added = math.dist(a, c_in) + math.dist(c_out, b_in) + (math.dist(b_out, d_in) if d_in else 0.0)
-        seeds = list(dict.fromkeys(tour.order[q] for q in (p1, p1 + 1, p2, p2 + 1, p3, p3 + 1) if 0 <= q < n))
-        saved_order, saved_rev = tour.order[:], tour.rev[:]
-        tour.change_m = added - removed
-        tour.move_block(p2 + 1, p3 - p2, p1, False)
-        # Without Or-3opt, the costliest move: 1.7 times the kicks in the same time, for about the same gain.
-        touched = _local_search(tour, near, start_near, seeds, deadline, or3=False)
-        if tour.change_m < tolerance_m:
-            kept += 1
-            cur += tour.change_m
-            if cur < best - 1e-12:
-                best = cur
-                best_state = (tour.order[:], tour.rev[:])
-            continue
-        lo, hi = (max(p1, 0), p3) if touched is None else (min(max(p1, 0), touched[0]), max(p3, touched[1]))
-        tour.order, tour.rev = saved_order, saved_rev
-        tour.refresh(lo - 1, hi + 1)
-    tour.order, tour.rev = best_state
-    tour.refresh(0, n - 1)
+    order, rev = tour.arrays()
+    _, kept = tour_search.kick_search(
+        tour.pts_m,
+        tour.start_m,
+        order,
+        rev,
+        tour_search.Candidates.from_lists(near, start_near),
+        kicks,
+        seed,
+        tolerance_m,
+        KICK_SPAN,
+        max(deadline - time.perf_counter(), 0.0),
+    )
+    tour.set_arrays(order, rev)
     return kept
 
 
