@@ -142,7 +142,12 @@ class ObstacleIndex:
     for the default probe); :meth:`rod_collides` falls back to the exact check if not.
     """
 
-    def __init__(self, bodies: Mapping[str, Iterable[Cylinder]], planes: Iterable[MountingPlane] = ()) -> None:
+    def __init__(
+        self,
+        bodies: Mapping[str, Iterable[Cylinder]],
+        planes: Iterable[MountingPlane] = (),
+        core_busy: Callable[[], bool] | None = None,
+    ) -> None:
         cylinders = [c for cyls in bodies.values() for c in cyls]
         self.starts = np.array([c.start_m for c in cylinders], dtype=np.float64).reshape(-1, 3)
         self.ends = np.array([c.end_m for c in cylinders], dtype=np.float64).reshape(-1, 3)
@@ -151,9 +156,14 @@ class ObstacleIndex:
         self.lengths = np.linalg.norm(axis, axis=1)
         self.axes = axis / np.where(self.lengths > 0, self.lengths, 1.0)[:, None]
         self.planes = tuple(planes)
-        self.threads = 2
-        """Threads a large query runs on (the pipeline takes one while its order worker holds the other core)."""
+        self._core_busy = core_busy
+        """True while another process holds one of the two cores (the pipeline's order worker, searching)."""
         self._build_voxels()
+
+    @property
+    def threads(self) -> int:
+        """Threads a large query runs on: one while the other core is busy, else two."""
+        return 1 if self._core_busy is not None and self._core_busy() else 2
 
     def _build_voxels(self) -> None:
         """Voxel -> cylinders within PAD_M; oblique cylinders are cut into short chunks so each gets a tight box.

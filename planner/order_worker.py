@@ -1,6 +1,7 @@
 """Stage 2 in a worker process, so that ordering and stage 3 run at the same time.
 
-The order's local search is pure Python and holds the GIL for seconds on a large
+The order's construction, candidate lists and re-splits are Python and numpy (its
+moves and kicks are compiled, :mod:`planner.tour_search`), about a second on a large
 plant, while generation and the collision checks need only the world frame. So on
 a large layout the order is computed by a fresh interpreter (``python -m
 planner.order_worker``, fed and answered by pickles over its pipes) and collected
@@ -171,17 +172,21 @@ class Worker:
 class PendingOrder:
     """Stage 2 under way: calling it waits for the visits and says whether a worker computed them."""
 
-    def __init__(self, collect: Callable[[], tuple[list[Visit], bool]], searching: bool) -> None:
+    def __init__(self, collect: Callable[[], tuple[list[Visit], bool]], searching: Callable[[], bool] = lambda: False) -> None:
         self._collect = collect
-        self.searching = searching
-        """A worker process is searching now (the caller may leave it a core)."""
+        self._searching = searching
+
+    @property
+    def searching(self) -> bool:
+        """A worker process is searching now (the caller may leave it a core until it is done)."""
+        return self._searching()
 
     def __call__(self) -> tuple[list[Visit], bool]:
         return self._collect()
 
 
 def _ready(visits: list[Visit]) -> PendingOrder:
-    return PendingOrder(lambda: (visits, False), searching=False)
+    return PendingOrder(lambda: (visits, False))
 
 
 def start_order(
@@ -235,7 +240,7 @@ def start_order(
                 return visits, True
         return _order(job), False  # the worker failed: its error is in answer["err"]; order here
 
-    return PendingOrder(collect, searching=True)
+    return PendingOrder(collect, talker.is_alive)
 
 
 def main() -> int:

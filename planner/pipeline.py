@@ -267,16 +267,15 @@ def _wxyz_from_pointing(pointing: FloatArray, block: int = 16_384) -> FloatArray
 
 
 def _generate(
-    layout: Layout, world: WorldLayout, options: PlanOptions, threads: int = 2
+    layout: Layout, world: WorldLayout, options: PlanOptions, core_busy: Callable[[], bool] | None = None
 ) -> tuple[dict[str, list[PathSegment]], list[str], ObstacleIndex]:
     """Every component's paths before reachability, their warnings in layout order, and the collision index.
 
-    ``threads``: for the collision queries (1 while an order worker holds the other core).
+    ``core_busy``: true while an order worker holds the other core (the collision queries then use one thread).
     (Building the index on a thread while fitting paths are generated gained nothing:
     the order worker has the other core then, and both hold the GIL often.)
     """
-    obstacles = ObstacleIndex(world.bodies, layout.mounting_planes)
-    obstacles.threads = threads
+    obstacles = ObstacleIndex(world.bodies, layout.mounting_planes, core_busy)
     sides = working_sides(layout.pipes, world, obstacles, options.generation)
     generated = {
         c.id: pipe_segments(c, world.runs[c.id], obstacles, options.generation, sides.get(c.id))
@@ -308,12 +307,11 @@ def plan_world(
     # Stage 2 needs only the nodes: on a large layout it runs in a worker while stage 3 runs here.
     collect_order = order or _start_order(layout, world.fitting_types, options)
     t1 = time.perf_counter()
-    # The order worker's search is the longer of the two on a large layout: generation leaves it a core.
-    raw, gen_warnings, obstacles = _generate(layout, world, options, threads=1 if collect_order.searching else 2)
+    # Generation leaves the order worker a core while it searches.
+    raw, gen_warnings, obstacles = _generate(layout, world, options, lambda: collect_order.searching)
     reachable = filter_reachable(list(layout.components), raw, obstacles, options.generation, world)
     progress(f"generate: {sum(len(v) for v in raw.values())} segments, reachability checked in {time.perf_counter() - t1:.2f} s")
     visits, in_worker = collect_order()
-    obstacles.threads = 2
     where = "in a worker, alongside generation" if in_worker else "in-process"
     progress(f"order: {len(visits)} components by '{strategy}' ({where}), ready {time.perf_counter() - t0:.2f} s after the start")
     t2 = time.perf_counter()

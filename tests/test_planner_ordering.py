@@ -195,6 +195,7 @@ def test_the_same_job_again_gets_the_remembered_order_without_a_second_search(mo
     assert pending.searching  # generation leaves the worker a core meanwhile
     first, in_worker = pending()
     assert in_worker
+    assert not pending.searching  # and has both cores again once the answer is in
 
     def no_worker() -> None:
         raise AssertionError("a second search was started")
