@@ -11,6 +11,7 @@ the catalog in the component frame and are mapped with ``T_world_component``.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -207,13 +208,16 @@ class WorldLayout:
     fitting_types: dict[str, FittingType]
 
 
-def build_world(layout: Layout, catalog: FeatureCatalog) -> WorldLayout:
-    """Stage 1 for a whole layout. Assumes :func:`planner.model.check_fitting_types` passed."""
+def build_world(layout: Layout, catalog: FeatureCatalog, known_types: Mapping[str, FittingType] | None = None) -> WorldLayout:
+    """Stage 1 for a whole layout. Assumes :func:`planner.model.check_fitting_types` passed.
+
+    ``known_types``: what it returned, so the catalog is not asked again.
+    """
     runs: dict[str, list[PipeRun]] = {}
     features: dict[str, list[WorldFeature]] = {}
     orientations: dict[str, Orientation] = {}
     bodies: dict[str, tuple[Cylinder, ...]] = {}
-    types: dict[str, FittingType] = {}
+    types: dict[str, FittingType] = dict(known_types or {})
     # Fittings of one type at one orientation differ only by where they are: their
     # features and bodies are placed once (at the origin) and moved to each.
     placed: dict[tuple[str, bytes], tuple[list[WorldFeature], tuple[Cylinder, ...], Orientation]] = {}

@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from planner.catalog import FeatureCatalog
+from planner.catalog import FeatureCatalog, FittingType
 from planner.errors import InputError, Problem
 from planner.layout import Attributes, Fitting, LayoutFile, Pipe
 from rules.path_shapes import polyline_length_m
@@ -165,19 +165,23 @@ def resolve_layout(layout: LayoutFile) -> Layout:
     )
 
 
-def check_fitting_types(layout: Layout, catalog: FeatureCatalog) -> None:
-    """Refuse fittings whose type the catalog does not know, listing the known ones."""
-    known = catalog.fitting_type_names()
-    problems = [
-        Problem(
-            f"components[{f.index}].fitting_type",
-            f"unknown fitting type {f.fitting_type!r}; known: {', '.join(known) if known else '(the catalog is empty)'}",
+def check_fitting_types(layout: Layout, catalog: FeatureCatalog) -> dict[str, FittingType]:
+    """The layout's fitting types by name, each looked up once; refuses fittings whose type the catalog does not
+    know, listing the known ones (a database catalog reads per call: a plant has thousands of fittings, a few types)."""
+    types = {name: catalog.fitting_type(name) for name in dict.fromkeys(f.fitting_type for f in layout.fittings)}
+    missing = [f for f in layout.fittings if types[f.fitting_type] is None]
+    if missing:
+        known = catalog.fitting_type_names()
+        raise InputError(
+            [
+                Problem(
+                    f"components[{f.index}].fitting_type",
+                    f"unknown fitting type {f.fitting_type!r}; known: {', '.join(known) if known else '(the catalog is empty)'}",
+                )
+                for f in missing
+            ]
         )
-        for f in layout.fittings
-        if catalog.fitting_type(f.fitting_type) is None
-    ]
-    if problems:
-        raise InputError(problems)
+    return {name: ft for name, ft in types.items() if ft is not None}
 
 
 def layout_bounds_m(layout: Layout) -> FloatArray:

@@ -386,8 +386,7 @@ def plan_world(
 def prepare(layout_file: LayoutFile, catalog: FeatureCatalog) -> tuple[Layout, WorldLayout]:
     """Stage 1: resolve units and poses, check fitting types, put everything in the world frame."""
     layout = resolve_layout(layout_file)
-    check_fitting_types(layout, catalog)
-    return layout, build_world(layout, catalog)
+    return layout, build_world(layout, catalog, check_fitting_types(layout, catalog))
 
 
 @collector_paused()
@@ -404,10 +403,9 @@ def plan_layout(
     worker = Worker.start() if uses_worker(options.strategy or layout_file.strategy, len(layout_file.components)) else None
     try:
         layout = resolve_layout(layout_file)
-        check_fitting_types(layout, catalog)
-        types = {name: catalog.fitting_type(name) for name in {f.fitting_type for f in layout.fittings}}
-        order = _start_order(layout, {k: v for k, v in types.items() if v is not None}, options, worker)
-        world = build_world(layout, catalog)
+        types = check_fitting_types(layout, catalog)
+        order = _start_order(layout, types, options, worker)
+        world = build_world(layout, catalog, types)
         progress(f"frames: {len(layout.components)} components in the world frame in {time.perf_counter() - t0:.2f} s")
         layout_data = layout_file.model_dump(mode="json", exclude_none=True)
         plan = plan_world(layout, world, catalog, options, progress, layout_data, order=order)

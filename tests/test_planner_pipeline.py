@@ -189,6 +189,29 @@ def test_unknown_fitting_type_at_plan_time() -> None:
         plan_of(data)
 
 
+def test_each_fitting_type_is_read_from_the_catalog_once_per_plan() -> None:
+    """A database catalog reads per call; a plant has hundreds of fittings of a few types."""
+    from collections import Counter
+
+    inner = builtin_catalog()
+    asked: Counter[str] = Counter()
+
+    class Counting:
+        def fitting_type(self, name: str) -> Any:
+            asked[name] += 1
+            return inner.fitting_type(name)
+
+        def __getattr__(self, attr: str) -> Any:
+            return getattr(inner, attr)
+
+    layout = layout_from_data(electrolyzer(60, seed=2))
+    fittings = [c for c in layout.components if c.type == "fitting"]
+    n_types, n_fittings = len({c.fitting_type for c in fittings}), len(fittings)
+    assert n_fittings > 3 * n_types  # the case that matters: many fittings, few types
+    plan_layout(layout, Counting(), PlanOptions(repair=False))  # type: ignore[arg-type]
+    assert set(asked.values()) == {1} and len(asked) == n_types
+
+
 def test_access_direction_from_above_keeps_the_handle_above(bend_plan: Plan) -> None:
     pointing = matrix_from_quat_wxyz(bend_plan.wxyz) @ PROBE_AXIS_PROBE
     for s in inspection_segments(bend_plan, "union_low"):
