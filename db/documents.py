@@ -13,13 +13,13 @@ from collections.abc import Iterable
 from typing import Any, TypeVar
 
 from sqlalchemy import select
-from sqlalchemy.orm import Session, selectinload
+from sqlalchemy.orm import Session, load_only, selectinload
 
 from db.base import utc_now
 from db.engine import Database
 from db.errors import NotFoundError
 from db.models import FittingTypeRow, StoredLayoutRow, StoredPlanRow
-from db.records import StoredDocument
+from db.records import StoredDocument, StoredPlanSummary
 from planner.errors import InputError, Problem
 
 DocumentRow = StoredLayoutRow | StoredPlanRow
@@ -52,6 +52,23 @@ def _rows_for(session: Session, names: set[str]) -> list[FittingTypeRow]:
     return rows
 
 
+def plan_summary_of(document: dict[str, Any]) -> dict[str, Any]:
+    """What the plan list shows of a ``sniffpath.plan/1`` document, stored beside it (r0004 filled in older rows)."""
+    totals = document.get("totals") or {}
+    return {
+        "layout_name": str(document.get("layout_name", "")),
+        "sensor": str(document.get("sensor", "")),
+        "min_rate_mln_min": float(document.get("min_rate_mln_min", 0.0)),
+        "strategy": str(document.get("strategy", "")),
+        "poses": len(document.get("poses") or []),
+        "segments": len(document.get("segments") or []),
+        "duration_s": float(totals.get("duration_s", 0.0)),
+        "inspection_length_m": float(totals.get("inspection_length_m", 0.0)),
+        "transit_length_m": float(totals.get("transit_length_m", 0.0)),
+        "warnings": [str(w) for w in document.get("warnings") or []],
+    }
+
+
 def _record(row: DocumentRow) -> StoredDocument:
     return StoredDocument(row.id, row.name, row.created_at, dict(row.document), tuple(f.name for f in row.fitting_types))
 
@@ -64,6 +81,8 @@ def _create(
         raise InputError([Problem("name", "must not be empty")])
     with db.writing() as session:
         row = cls(name=name, created_at=utc_now(), document=document)
+        if isinstance(row, StoredPlanRow):
+            row.summary = plan_summary_of(document)
         row.fitting_types = _rows_for(session, names)
         session.add(row)
         session.flush()
@@ -119,9 +138,18 @@ def create_plan(db: Database, name: str, document: dict[str, Any], fitting_types
     return _create(db, StoredPlanRow, name, document, fitting_types)
 
 
-def list_plans(db: Database) -> list[StoredDocument]:
-    """All stored plans, oldest first."""
-    return _list(db, StoredPlanRow)
+def list_plans(db: Database) -> list[StoredPlanSummary]:
+    """All stored plans, oldest first, as their stored summaries: the documents are not read."""
+    with db.reading() as session:
+        rows = session.scalars(
+            select(StoredPlanRow)
+            .options(load_only(StoredPlanRow.id, StoredPlanRow.name, StoredPlanRow.created_at, StoredPlanRow.summary))
+            .options(selectinload(StoredPlanRow.fitting_types))
+            .order_by(StoredPlanRow.id)
+        )
+        return [
+            StoredPlanSummary(r.id, r.name, r.created_at, dict(r.summary), tuple(f.name for f in r.fitting_types)) for r in rows
+        ]
 
 
 def plan_names(db: Database) -> list[tuple[int, str]]:

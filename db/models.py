@@ -163,6 +163,9 @@ class StoredPlanRow(Base):
     name: Mapped[str] = mapped_column(String(NAME_LENGTH))
     created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utc_now)
     document: Mapped[dict[str, Any]] = mapped_column(JsonDocument)
+    summary: Mapped[dict[str, Any]] = mapped_column(JsonDocument)
+    """What the plan list shows (:func:`db.documents.plan_summary_of`): the list reads it, not the document, which
+    is over 100 MB for a large plant (r0004)."""
 
     fitting_types: Mapped[list[FittingTypeRow]] = relationship(
         secondary="stored_plan_fitting_types", order_by="FittingTypeRow.name"

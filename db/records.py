@@ -63,3 +63,14 @@ class StoredDocument:
     created_at: datetime
     document: dict[str, Any]
     fitting_types: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class StoredPlanSummary:
+    """One line of the plan list: the stored summary (:func:`db.documents.plan_summary_of`), not the document."""
+
+    id: int
+    name: str
+    created_at: datetime
+    summary: dict[str, Any]
+    fitting_types: tuple[str, ...]

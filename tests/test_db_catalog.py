@@ -189,6 +189,49 @@ def test_stored_layouts_and_plans_record_their_fitting_types(seeded_database: Da
     assert plan_names(seeded_database) == [(d.id, d.name) for d in list_plans(seeded_database)]
 
 
+def test_the_plan_list_reads_the_stored_summaries_not_the_documents(seeded_database: Database) -> None:
+    from sqlalchemy import event
+
+    layout_doc = paper_bend()
+    document = {
+        "format": "sniffpath.plan/1",
+        "layout": layout_doc,
+        "layout_name": "bend",
+        "sensor": "XXS-H2",
+        "strategy": "nearest",
+        "min_rate_mln_min": 20.0,
+        "poses": [{}] * 7,
+        "segments": [{}] * 2,
+        "totals": {"duration_s": 12.5, "inspection_length_m": 0.4, "transit_length_m": 0.1},
+        "warnings": ["w1"],
+    }
+    plan = create_plan(seeded_database, "bend plan", document)
+    statements: list[str] = []
+
+    def seen(_conn: Any, _cursor: Any, statement: str, *_: Any) -> None:
+        statements.append(statement)
+
+    event.listen(seeded_database.engine, "before_cursor_execute", seen)
+    try:
+        (listed,) = list_plans(seeded_database)
+    finally:
+        event.remove(seeded_database.engine, "before_cursor_execute", seen)
+    assert statements and not any("document" in s for s in statements), statements
+    assert (listed.id, listed.name, listed.fitting_types) == (plan.id, "bend plan", plan.fitting_types)
+    assert listed.summary == {
+        "layout_name": "bend",
+        "sensor": "XXS-H2",
+        "min_rate_mln_min": 20.0,
+        "strategy": "nearest",
+        "poses": 7,
+        "segments": 2,
+        "duration_s": 12.5,
+        "inspection_length_m": 0.4,
+        "transit_length_m": 0.1,
+        "warnings": ["w1"],
+    }
+
+
 def test_deleting_a_used_fitting_type_is_refused_naming_the_users(seeded_database: Database) -> None:
     layout = create_layout(seeded_database, "bend demo", paper_bend())
     create_plan(seeded_database, "bend plan", {"layout": paper_bend()})

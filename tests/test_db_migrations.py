@@ -36,7 +36,7 @@ def test_the_models_and_the_migration_scripts_agree(migrated_url: str) -> None:
     finally:
         db.dispose()
     assert diff == []
-    assert current_revision(migrated_url) == head_revision() == "r0003"
+    assert current_revision(migrated_url) == head_revision() == "r0004"
 
 
 def test_data_inserted_at_the_first_revision_survives_the_upgrade_to_head(database_url: str) -> None:
@@ -86,6 +86,38 @@ def test_upgrade_twice_is_a_no_op(seeded_url: str) -> None:
         before = dump_database(db)
         upgrade(seeded_url)
         assert dump_database(db) == before
+    finally:
+        db.dispose()
+
+
+def test_plans_stored_before_r0004_get_their_summary_and_keep_their_document_both_ways(seeded_url: str) -> None:
+    import json
+    from datetime import UTC, datetime
+
+    from sqlalchemy import text
+
+    from db.documents import get_plan, list_plans, plan_summary_of
+
+    downgrade(seeded_url, "r0003")
+    document = {"format": "sniffpath.plan/1", "layout": paper_bend(), "layout_name": "bend", "poses": [{}] * 3, "warnings": ["w"]}
+    db = connect(seeded_url)
+    try:
+        with db.engine.begin() as conn:  # as r0003 stored it: no summary column yet
+            conn.execute(
+                text("INSERT INTO stored_plans (name, created_at, document) VALUES (:n, :t, :d)"),
+                {"n": "old plan", "t": datetime(2026, 1, 1, tzinfo=UTC), "d": json.dumps(document)},
+            )
+        upgrade(seeded_url)
+        (listed,) = list_plans(db)
+        assert listed.name == "old plan"
+        assert listed.summary == plan_summary_of(document) and listed.summary["poses"] == 3
+        assert get_plan(db, listed.id).document == document
+
+        downgrade(seeded_url, "r0003")
+        with db.engine.connect() as conn:
+            assert "summary" not in {c["name"] for c in inspect(conn).get_columns("stored_plans")}
+            stored = conn.execute(text("SELECT document FROM stored_plans")).scalar_one()
+            assert (json.loads(stored) if isinstance(stored, str) else stored) == document  # SQLite text, PostgreSQL jsonb
     finally:
         db.dispose()
 

@@ -11,7 +11,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
 
-from db.records import StoredDocument
+from db.documents import plan_summary_of
+from db.records import StoredDocument, StoredPlanSummary
 from planner.layout import FiniteFloat
 from server.schemas.common import MAX_INT, NAME_PATTERN, ProblemOut, StrictBody
 
@@ -57,24 +58,11 @@ class PlanPublic(PlanSummaryPublic):
     plan: dict[str, Any]
 
 
-def plan_summary(stored: StoredDocument) -> PlanSummaryPublic:
-    doc = stored.document
-    totals = doc.get("totals") or {}
+def plan_summary(stored: StoredDocument | StoredPlanSummary) -> PlanSummaryPublic:
+    """A list line: from the stored summary, or computed from the document where the record has it."""
+    summary = stored.summary if isinstance(stored, StoredPlanSummary) else plan_summary_of(stored.document)
     return PlanSummaryPublic(
-        id=stored.id,
-        name=stored.name,
-        created_at=stored.created_at,
-        layout_name=str(doc.get("layout_name", "")),
-        sensor=str(doc.get("sensor", "")),
-        min_rate_mln_min=float(doc.get("min_rate_mln_min", 0.0)),
-        strategy=str(doc.get("strategy", "")),
-        poses=len(doc.get("poses") or []),
-        segments=len(doc.get("segments") or []),
-        duration_s=float(totals.get("duration_s", 0.0)),
-        inspection_length_m=float(totals.get("inspection_length_m", 0.0)),
-        transit_length_m=float(totals.get("transit_length_m", 0.0)),
-        warnings=[str(w) for w in doc.get("warnings") or []],
-        fitting_types=sorted(stored.fitting_types),
+        id=stored.id, name=stored.name, created_at=stored.created_at, fitting_types=sorted(stored.fitting_types), **summary
     )
 
 
