@@ -1,5 +1,6 @@
 # SniffPath: `make run` starts the main job, `make test` runs the whole suite.
-# Both create .venv and install on first use; they need only Python >= 3.11 and make.
+# Both create .venv and install on first use; they need only Python >= 3.11 (with its headers),
+# a C compiler (the install builds planner/_tour_search.c and planner/_clearance.c) and make.
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
@@ -15,7 +16,7 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): pyproject.toml planner/_tour_search.c | $(BIN)/python
+$(STAMP): pyproject.toml planner/_tour_search.c planner/_clearance.c | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 

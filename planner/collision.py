@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner import _clearance
 from planner.model import MountingPlane
 from simulator.bodies import Cylinder
 from sniffpath.conventions import FloatArray
@@ -237,7 +238,7 @@ class ObstacleIndex:
     BRICK = 4
     """Voxels per brick edge: a dense table of bricks, and a dense 4x4x4 table in each occupied brick.
 
-    :meth:`_slots` splits voxel indices with shifts, so this is fixed at 4.
+    The compiled lookup (``planner/_clearance.c``) splits voxel indices with shifts, so this is fixed at 4.
     """
 
     def _build_tables(self) -> None:
@@ -269,28 +270,21 @@ class ObstacleIndex:
         for i in batches:
             brick, local = split(self.keys[i : i + self.BUILD_BATCH])
             self.voxel_table[self.brick_table[brick], local] = np.arange(i, i + len(brick), dtype=np.int32)
-
-    def _slots(self, pts: FloatArray) -> np.ndarray:
-        """Slot ``(N,)`` in ``keys`` of each point's voxel, -1 where the voxel lists no solid or lies outside the grid."""
-        inv = 1.0 / self.VOXEL_M
-        brick = np.zeros(len(pts), dtype=np.int64)
-        local = np.zeros(len(pts), dtype=np.int64)
-        inside = np.ones(len(pts), dtype=bool)
-        # Column by column, with shifts for the brick split (BRICK = 4): an int64 matmul,
-        # integer division and (N, 3) boolean reductions would cost more than the lookup.
-        for axis in range(3):
-            f = (pts[:, axis] - self.origin[axis]) * inv
-            inside &= (f >= 0.0) & (f < self.dims[axis])
-            i = np.clip(f, 0.0, self.dims[axis] - 1).astype(np.int64)  # truncation = floor where inside
-            brick *= self.brick_dims[axis]
-            brick += i >> 2
-            local <<= 2
-            local |= i & 3
-        found = self.brick_table[brick]
-        slot = np.full(len(pts), -1, dtype=np.int64)
-        rows = np.flatnonzero(inside & (found >= 0))
-        slot[rows] = self.voxel_table[found[rows], local[rows]]
-        return slot
+        # The compiled lookup holds these arrays (and checked them): they are not changed after this.
+        self._voxels = _clearance.VoxelIndex(
+            np.ascontiguousarray(self.origin, dtype=np.float64),
+            self.VOXEL_M,
+            np.ascontiguousarray(self.dims, dtype=np.int64),
+            np.ascontiguousarray(self.brick_dims, dtype=np.int64),
+            self.brick_table,
+            self.voxel_table,
+            np.ascontiguousarray(self.offsets, dtype=np.int64),
+            np.ascontiguousarray(self.cyl_ids, dtype=np.int32),
+            np.ascontiguousarray(self.starts, dtype=np.float64),
+            np.ascontiguousarray(self.axes, dtype=np.float64),
+            np.ascontiguousarray(self.lengths, dtype=np.float64),
+            np.ascontiguousarray(self.radii, dtype=np.float64),
+        )
 
     BLOCK = 32_768
     """Points per block: big arrays are cut so temporaries stay small, and blocks run on two threads.
@@ -309,45 +303,17 @@ class ObstacleIndex:
         return _in_blocks(len(pts), self.BLOCK, lambda i: self._clearance_block(pts[i : i + self.BLOCK], limit_m), self.threads)
 
     def _clearance_block(self, pts: FloatArray, limit_m: float | None) -> FloatArray:
+        """:meth:`clearance_m` of one block: the cap and the planes here, the cylinders in the compiled loop
+        (``planner/_clearance.c``: each point's voxel, then its signed distance to every cylinder the voxel
+        lists, negative inside; the radial distance from |rel|^2 - t^2, below 1e-7 m off for metre-long pipes)."""
         limit = self.PAD_M if limit_m is None else min(limit_m, self.PAD_M)
         out = np.full(len(pts), limit)
         for plane in self.planes:
             out = np.minimum(out, plane.signed_distance_m(pts))
         if len(self.keys) == 0 or len(pts) == 0:
             return out
-        slot = self._slots(pts)
-        rows = np.flatnonzero(slot >= 0)
-        if len(rows) == 0:
-            return out
-        begin = self.offsets[slot[rows]]
-        count = self.offsets[slot[rows] + 1] - begin
-        pair_row = np.repeat(rows, count)
-        pair_cyl = self.cyl_ids[
-            np.repeat(begin, count) + (np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count))
-        ]
-        d = self._signed_distance(pts[pair_row], pair_cyl)
-        # pair_row is sorted (np.repeat over ascending rows), so a segmented min is a reduceat.
-        first_of_row = np.r_[0, np.cumsum(count)[:-1]]
-        best = np.minimum.reduceat(d, first_of_row) if len(d) else np.zeros(0)
-        out[rows] = np.minimum(out[rows], best)
+        self._voxels.clearance(np.ascontiguousarray(pts, dtype=np.float64), out)
         return out
-
-    def _signed_distance(self, pts: FloatArray, cyl: np.ndarray) -> FloatArray:
-        """Signed distance ``(M,)`` of point i ``(M, 3)`` to cylinder ``cyl[i]``, negative inside.
-
-        :func:`simulator.bodies.signed_distance_rowwise` with each cylinder's unit axis and
-        length computed once at build, and the radial distance from |rel|^2 - t^2 (below
-        1e-7 m off for metre-long pipes): 1.8x faster, and this is the inner loop.
-        """
-        rel = pts - self.starts[cyl]
-        t = np.einsum("ij,ij->i", rel, self.axes[cyl])
-        radial = np.sqrt(np.maximum(np.einsum("ij,ij->i", rel, rel) - t * t, 0.0))
-        length = self.lengths[cyl]
-        dt = np.maximum(np.maximum(-t, t - length), 0.0)
-        dr = radial - self.radii[cyl]
-        outside = np.sqrt(dt * dt + np.maximum(dr, 0.0) ** 2)
-        inside = np.maximum(dr, -np.minimum(t, length - t))
-        return np.asarray(np.where((dt == 0.0) & (dr < 0.0), inside, outside), dtype=np.float64)
 
     POSE_BLOCK = 2_048
     """Poses per block in rod queries: each block's sphere centres are built and measured while they are in cache (see BLOCK)."""

@@ -158,3 +158,50 @@ def test_straight_moves_clear_matches_checking_every_sample_and_fails_routes_as_
     route = np.arange(m) // 2  # pairs of moves as two-leg routes
     by_route = straight_moves_clear(a, da, b, db, index, probe, step, group=route)
     assert np.array_equal(by_route, np.repeat(expected.reshape(-1, 2).all(axis=1), 2))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ("cyl_ids", "cyl_ids holds a cylinder outside 0..C-1"),
+        ("offsets", "offsets must not decrease"),
+        ("voxel_table", "voxel_table points past offsets"),
+        ("brick_dims", "brick_dims ceil"),
+        ("radii", "lengths and radii float64"),
+    ],
+)
+def test_the_compiled_lookup_refuses_tables_that_point_outside_each_other(change: str, message: str) -> None:
+    """The index's tables are checked once when the compiled lookup takes them, so a query cannot read out of bounds."""
+    from planner import _clearance
+
+    index, _, _ = _scene(0)
+    tables = {
+        "origin": index.origin,
+        "voxel_m": index.VOXEL_M,
+        "dims": index.dims.astype(np.int64),
+        "brick_dims": index.brick_dims.astype(np.int64),
+        "brick_table": index.brick_table,
+        "voxel_table": index.voxel_table,
+        "offsets": index.offsets.astype(np.int64),
+        "cyl_ids": index.cyl_ids,
+        "starts": index.starts,
+        "axes": index.axes,
+        "lengths": index.lengths,
+        "radii": index.radii,
+    }
+    _clearance.VoxelIndex(*tables.values())  # as built: accepted
+    if change == "cyl_ids":
+        tables["cyl_ids"] = tables["cyl_ids"].copy()
+        tables["cyl_ids"][-1] = len(index.radii)
+    elif change == "offsets":
+        tables["offsets"] = tables["offsets"].copy()
+        tables["offsets"][1] = tables["offsets"][2] + 1
+    elif change == "voxel_table":
+        tables["voxel_table"] = tables["voxel_table"].copy()
+        tables["voxel_table"][0, 0] = len(index.offsets)
+    elif change == "brick_dims":
+        tables["brick_dims"] = tables["brick_dims"] + 1
+    elif change == "radii":
+        tables["radii"] = tables["radii"][:-1]
+    with pytest.raises(ValueError, match=message):
+        _clearance.VoxelIndex(*tables.values())
