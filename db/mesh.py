@@ -3,7 +3,10 @@
 A mesh is stored only if it loads, has triangles and is watertight (collision
 checks and "inside the part" tests need a closed surface). Stored bytes are in the
 component frame in metres, as :class:`planner.catalog.MeshBody` promises; a file in
-millimetres is scaled and re-exported in its own format on upload.
+millimetres is scaled and re-exported in its own format on upload. A GLB is glTF,
++Y up by its spec: its bytes stay as uploaded and its bounds are taken after the turn
+into the +Z-up component frame (:func:`planner.meshes.in_component_frame`), as
+everything that reads it does.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import trimesh
 
 from planner.catalog_file import MESH_FORMATS
 from planner.errors import InputError, Problem
+from planner.meshes import in_component_frame
 from sniffpath.conventions import M_PER_UNIT
 
 DEFAULT_MESH_UNITS: dict[str, str] = {"stl": "mm", "obj": "mm", "glb": "m"}
@@ -59,7 +63,8 @@ def _load(data: bytes, file_format: str, path: str) -> trimesh.Trimesh:
 
 @lru_cache(maxsize=32)
 def _info(data: bytes, file_format: str) -> MeshInfo:
-    mesh = _load(data, file_format, "file")
+    # The bounds in the component frame, where the sealing features are checked against them (a GLB is +Y up).
+    mesh = in_component_frame(_load(data, file_format, "file"), file_format)
     lo, hi = np.asarray(mesh.bounds, dtype=float)
     return MeshInfo(
         file_format=file_format,

@@ -221,8 +221,12 @@ def mesh_body_mesh(body: MeshBody) -> trimesh.Trimesh:
     loaded = trimesh.load(io.BytesIO(body.data), file_type=body.file_format, force="mesh")  # process: STL repeats every vertex
     if not isinstance(loaded, trimesh.Trimesh):
         raise ValueError(f"mesh body ({body.file_format}) holds no triangles")
-    mesh = loaded.copy()
-    if body.file_format == "glb":
+    return in_component_frame(loaded.copy(), body.file_format)
+
+
+def in_component_frame(mesh: trimesh.Trimesh, file_format: str) -> trimesh.Trimesh:
+    """A loaded mesh file turned into the component frame, in place: a GLB by :data:`R_ZUP_FROM_GLTF`, others as they are."""
+    if file_format == "glb":
         T = np.eye(4)
         T[:3, :3] = R_ZUP_FROM_GLTF
         mesh.apply_transform(T)

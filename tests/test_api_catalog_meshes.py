@@ -56,6 +56,15 @@ def test_a_watertight_mesh_becomes_the_body(catalog_api: Any, seeded_database: D
     assert union is not None and isinstance(union.body, MeshBody) and union.body.data == download.content
 
 
+def test_a_glb_body_is_checked_and_shown_in_the_z_up_component_frame(catalog_api: Any) -> None:
+    """glTF is +Y up: a box 30 mm along glTF's y (its height) is 30 mm along the component's z, where the
+    sealing circles are checked against it and the bounds are reported (as the viewer and collision load it)."""
+    url, version = _union(catalog_api)
+    response = _upload(catalog_api, url, version, "union.glb", _box_bytes((0.05, 0.03, 0.02), "glb"))
+    assert response.status_code == 200, response.text
+    assert np.allclose(response.json()["body"]["bounds"], [[-25, -10, -15], [25, 10, 15]], atol=1e-3)
+
+
 @pytest.mark.parametrize(
     ("name", "data", "path", "message"),
     [

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
@@ -36,7 +37,7 @@ def test_the_models_and_the_migration_scripts_agree(migrated_url: str) -> None:
     finally:
         db.dispose()
     assert diff == []
-    assert current_revision(migrated_url) == head_revision() == "r0004"
+    assert current_revision(migrated_url) == head_revision() == "r0005"
 
 
 def test_data_inserted_at_the_first_revision_survives_the_upgrade_to_head(database_url: str) -> None:
@@ -118,6 +119,38 @@ def test_plans_stored_before_r0004_get_their_summary_and_keep_their_document_bot
             assert "summary" not in {c["name"] for c in inspect(conn).get_columns("stored_plans")}
             stored = conn.execute(text("SELECT document FROM stored_plans")).scalar_one()
             assert (json.loads(stored) if isinstance(stored, str) else stored) == document  # SQLite text, PostgreSQL jsonb
+    finally:
+        db.dispose()
+
+
+def test_r0005_turns_the_cached_bounds_of_glb_bodies_to_z_up_and_back(seeded_url: str) -> None:
+    """glTF is +Y up: a box 30 mm along glTF's y is 30 mm along the component's z; before r0005 the cached
+    bounds kept glTF's axes."""
+    import dataclasses
+
+    import trimesh
+
+    from db.fitting_types import find_fitting_type, update_fitting_type
+    from planner.catalog import MeshBody
+
+    db = connect(seeded_url)
+    try:
+        stored = find_fitting_type(db, "HyLok CUA-4-STEL")
+        assert stored is not None
+        glb = trimesh.Scene(trimesh.creation.box(extents=[0.05, 0.03, 0.02])).export(file_type="glb")
+        updated = update_fitting_type(
+            db, stored.id, stored.version, lambda ft: dataclasses.replace(ft, body=MeshBody("glb", glb))
+        )
+        z_up = ((-0.025, -0.01, -0.015), (0.025, 0.01, 0.015))
+        assert updated.mesh is not None and np.allclose(updated.mesh.bounds_m, z_up)
+        before = _catalog_rows(db)
+
+        downgrade(seeded_url, "r0004")
+        back = find_fitting_type(db, "HyLok CUA-4-STEL")
+        assert back is not None and back.mesh is not None
+        assert np.allclose(back.mesh.bounds_m, ((-0.025, -0.015, -0.01), (0.025, 0.015, 0.01)))  # glTF's axes, as r0004 had them
+        upgrade(seeded_url)
+        assert _catalog_rows(db) == before
     finally:
         db.dispose()
 
