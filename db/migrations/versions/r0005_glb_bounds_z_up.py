@@ -43,7 +43,10 @@ def _rebound(z_up: bool) -> None:
     glb = sa.select(bodies.c.fitting_type_id).where(bodies.c.mesh_format == "glb", bodies.c.mesh_data.is_not(None))
     for type_id in conn.execute(glb.order_by(bodies.c.fitting_type_id)).scalars().all():
         data = conn.execute(sa.select(bodies.c.mesh_data).where(bodies.c.fitting_type_id == type_id)).scalar_one()
-        vertices = np.asarray(trimesh.load(io.BytesIO(data), file_type="glb", force="mesh").vertices, dtype=float)
+        mesh = trimesh.load(io.BytesIO(data), file_type="glb", force="mesh")
+        if not isinstance(mesh, trimesh.Trimesh):  # stored bodies were checked to hold triangles
+            continue
+        vertices = np.asarray(mesh.vertices, dtype=np.float64)
         if z_up:
             vertices = vertices @ R_ZUP_FROM_GLTF.T
         bounds = [vertices.min(axis=0).tolist(), vertices.max(axis=0).tolist()]
