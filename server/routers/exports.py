@@ -18,6 +18,7 @@ the known ones; 422 for a bad plan or option, with the field path.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Body, Depends, HTTPException, Path, Query, Request
@@ -68,6 +69,34 @@ def _unprocessable(exc: InputError) -> HTTPException:
     return HTTPException(status_code=422, detail=exc.as_dicts())
 
 
+@dataclass(frozen=True)
+class ExportQuery:
+    """The export options, declared once for both export routes (this one and a stored plan's download)."""
+
+    frame: str
+    units: Literal["m", "mm"]
+    base: str | None
+    tool_offset: str | None
+    acceleration: float | None
+    blend_radius: float
+    part: Literal["main", "sidecar"]
+
+
+def export_query(
+    frame: Annotated[str, Query(description="'world' or a component id of the plan's layout")] = "world",
+    units: Annotated[Literal["m", "mm"], Query(description="csv only")] = "m",
+    base: UrPose = None,
+    tool_offset: UrPose = None,
+    acceleration: Annotated[float | None, Query(gt=0, description="urscript: movel a, m/s^2")] = None,
+    blend_radius: Annotated[float, Query(ge=0, description="urscript: movel r, m")] = 0.0,
+    part: Annotated[Literal["main", "sidecar"], Query(description="ROS formats: 'sidecar' returns the per-pose speeds")] = "main",
+) -> ExportQuery:
+    return ExportQuery(frame, units, base, tool_offset, acceleration, blend_radius, part)
+
+
+ExportQueryDep = Annotated[ExportQuery, Depends(export_query)]
+
+
 @router.post(
     "/{format}",
     summary="Export a plan",
@@ -82,15 +111,14 @@ def export(
     fmt: Annotated[str, Path(alias="format", description="one of " + ", ".join(FORMATS))],
     plan: Annotated[dict[str, Any], Body(description="A sniffpath.plan/1 document")],
     catalog: CatalogDep,
-    frame: Annotated[str, Query(description="'world' or a component id of the plan's layout")] = "world",
-    units: Annotated[Literal["m", "mm"], Query(description="csv only")] = "m",
-    base: UrPose = None,
-    tool_offset: UrPose = None,
-    acceleration: Annotated[float | None, Query(gt=0, description="urscript: movel a, m/s^2")] = None,
-    blend_radius: Annotated[float, Query(ge=0, description="urscript: movel r, m")] = 0.0,
-    part: Annotated[Literal["main", "sidecar"], Query(description="ROS formats: 'sidecar' returns the per-pose speeds")] = "main",
+    query: ExportQueryDep,
 ) -> Response:
     """Export the plan in the body as ``fmt`` (one of :data:`planner.exports.FORMATS`)."""
+    return render(fmt, plan, catalog, query)
+
+
+def render(fmt: str, plan: dict[str, Any], catalog: FeatureCatalog | None, query: ExportQuery) -> Response:
+    """The export response of a plan document: the file, or 404/422 naming what was wrong."""
     if fmt not in FORMATS:
         message = f"unknown export format {fmt!r}; known: {', '.join(FORMATS)}"
         raise HTTPException(status_code=404, detail=[{"path": "format", "message": message}])
@@ -100,19 +128,19 @@ def export(
         if fmt == "glb":
             extra = {"catalog": catalog}
         if fmt == "urscript":
-            extra = {"acceleration_m_s2": acceleration, "blend_radius_m": blend_radius}
+            extra = {"acceleration_m_s2": query.acceleration, "blend_radius_m": query.blend_radius}
         result: ExportResult = export_plan(
             parsed,
             fmt,
-            frame=frame,
-            units=units,
-            base=_ur_pose(base, "base"),
-            tool_offset=_ur_pose(tool_offset, "tool_offset"),
+            frame=query.frame,
+            units=query.units,
+            base=_ur_pose(query.base, "base"),
+            tool_offset=_ur_pose(query.tool_offset, "tool_offset"),
             **extra,
         )
     except InputError as exc:
         raise _unprocessable(exc) from None
-    if part == "sidecar":
+    if query.part == "sidecar":
         if result.sidecar is None or result.sidecar_suffix is None:
             raise HTTPException(status_code=404, detail=[{"path": "part", "message": f"format {fmt} has no sidecar"}])
         body, media_type, suffix = result.sidecar, result.sidecar_media_type or "application/yaml", result.sidecar_suffix

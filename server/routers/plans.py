@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Path, Query, Request, Response, status
+from fastapi import APIRouter, Path, Request, Response, status
 
 from db import documents as repo
 from db.engine import Database
@@ -116,9 +116,6 @@ def verify_plan(plan_id: RowId, db: DatabaseDep, request: Request) -> dict[str, 
     return reports[plan_id]
 
 
-UrPose = export_router.UrPose
-
-
 @router.get(
     "/{plan_id}/exports/{format}",
     summary="Download a stored plan in an export format",
@@ -129,25 +126,7 @@ def export_plan(
     plan_id: RowId,
     fmt: Annotated[str, Path(alias="format", description="one of " + ", ".join(FORMATS))],
     db: DatabaseDep,
-    frame: Annotated[str, Query(description="'world' or a component id of the plan's layout")] = "world",
-    units: Annotated[Literal["m", "mm"], Query(description="csv only")] = "m",
-    base: UrPose = None,
-    tool_offset: UrPose = None,
-    acceleration: Annotated[float | None, Query(gt=0, description="urscript: movel a, m/s^2")] = None,
-    blend_radius: Annotated[float, Query(ge=0, description="urscript: movel r, m")] = 0.0,
-    part: Annotated[Literal["main", "sidecar"], Query(description="ROS formats: 'sidecar' returns the per-pose speeds")] = "main",
+    query: export_router.ExportQueryDep,
 ) -> Response:
     """The stored plan exported as ``format`` (a ``Content-Disposition: attachment`` download)."""
-    stored = repo.get_plan(db, plan_id)
-    return export_router.export(
-        fmt,
-        stored.document,
-        catalog_of(db),
-        frame=frame,
-        units=units,
-        base=base,
-        tool_offset=tool_offset,
-        acceleration=acceleration,
-        blend_radius=blend_radius,
-        part=part,
-    )
+    return export_router.render(fmt, repo.get_plan(db, plan_id).document, catalog_of(db), query)
