@@ -31,14 +31,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import socket
 import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-import urllib.request
 from pathlib import Path
 from typing import Any
 
@@ -159,13 +156,12 @@ def prepare_figures(document: Path, before: str | None) -> dict[str, dict[str, A
 
 
 def _serve(document: Path, folder: Path) -> tuple[str, int, Any]:
-    import uvicorn
-
     from db import documents
     from db.engine import connect, sqlite_url
     from db.migrate import upgrade
     from db.seed import seed
     from server.app import create_app
+    from server.background import BackgroundServer
     from sniffpath.settings import get_settings
 
     url = sqlite_url(folder / "bench.db")
@@ -174,19 +170,8 @@ def _serve(document: Path, folder: Path) -> tuple[str, int, Any]:
     seed(db)
     plan_id = documents.create_plan(db, "bench: generated plant", json.loads(document.read_text())).id
     db.dispose()
-    app = create_app(get_settings(database_url=url, api_tokens="bench-viewer-token-0123456789:editor"))
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", ws="websockets-sansio"))
-    threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True).start()
-    base = f"http://127.0.0.1:{sock.getsockname()[1]}"
-    for _ in range(200):
-        try:
-            urllib.request.urlopen(base + "/api/health", timeout=1)
-            break
-        except OSError:
-            time.sleep(0.1)
-    return base, plan_id, server
+    running = BackgroundServer(create_app(get_settings(database_url=url, api_tokens="bench-viewer-token-0123456789:editor")))
+    return running.base_url, plan_id, running
 
 
 def _pose_box(page: Any) -> Any:
@@ -262,7 +247,7 @@ def browser_figures(document: Path, n_poses: int, steps: int, jumps: int) -> dic
                 out["jump_max_ms"] = round(1000 * max(jump_s))
                 browser.close()
         finally:
-            server.should_exit = True
+            server.stop()
     return out
 
 

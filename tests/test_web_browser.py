@@ -8,9 +8,6 @@ fitting type. Screenshots of the main pages go to ``test-artifacts/`` (gitignore
 from __future__ import annotations
 
 import json
-import socket
-import threading
-import time
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
@@ -41,9 +38,8 @@ CHROMIUM_ARGS = [
 @pytest.fixture(scope="module")
 def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Any]]:
     """A real uvicorn server on a free loopback port, on a fresh seeded SQLite database: its address and its app."""
-    import uvicorn
-
     from server.app import create_app
+    from server.background import BackgroundServer
     from sniffpath.settings import get_settings
 
     url = sqlite_url(tmp_path_factory.mktemp("web") / "sniffpath.db")
@@ -51,23 +47,10 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Any]
     db = connect(url)
     seed(db)
     db.dispose()
-    app = create_app(get_settings(database_url=url, api_tokens=f"{TOKEN}:editor"))
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    uv = uvicorn.Server(uvicorn.Config(app, log_level="warning", ws="websockets-sansio"))
-    thread = threading.Thread(target=uv.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    base = f"http://127.0.0.1:{port}"
-    for _ in range(100):
-        try:
-            urllib.request.urlopen(base + "/api/sensor-profiles", timeout=1)
-            break
-        except OSError:
-            time.sleep(0.1)
-    yield base, app
-    uv.should_exit = True
-    thread.join(timeout=10)
+    with BackgroundServer(
+        create_app(get_settings(database_url=url, api_tokens=f"{TOKEN}:editor")), "/api/sensor-profiles"
+    ) as running:
+        yield running.base_url, running.app
 
 
 @pytest.fixture(scope="module")
