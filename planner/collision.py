@@ -23,10 +23,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner import _clearance
+from planner.compiled import not_built
 from planner.model import MountingPlane
 from simulator.bodies import Cylinder
 from sniffpath.conventions import FloatArray
+
+try:
+    from planner import _clearance
+except ImportError as exc:
+    raise not_built("_clearance", exc) from exc
 
 
 @dataclass(frozen=True)

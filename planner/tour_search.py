@@ -20,8 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner import _tour_search
+from planner.compiled import not_built
 from sniffpath.conventions import FloatArray
+
+try:
+    from planner import _tour_search
+except ImportError as exc:
+    raise not_built("_tour_search", exc) from exc
 
 
 @dataclass(frozen=True)

@@ -157,3 +157,14 @@ def test_malformed_arrays_are_refused_with_a_message_and_left_unchanged(change: 
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         tour_search.local_search(pts, start, order, rev, cands, seeds, 1.0)
     assert np.array_equal(order, before)
+
+
+@pytest.mark.parametrize(("extension", "module"), [("_tour_search", "planner.tour_search"), ("_clearance", "planner.collision")])
+def test_an_unbuilt_extension_says_how_to_build_it(extension: str, module: str) -> None:
+    import subprocess
+    import sys
+
+    code = f"import sys; sys.modules['planner.{extension}'] = None; import {module}"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert result.returncode == 1
+    assert f"planner.{extension} is not built: run `make install`" in result.stderr
