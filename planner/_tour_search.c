@@ -16,7 +16,7 @@
  * same problem gives the same path on every machine.
  *
  * Python wrote these moves first (planner/ordering.py up to December 2026); this is
- * that search with the same moves and acceptance, about 60 times faster.
+ * that search with the same moves and acceptance, about 25 times faster per kick.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

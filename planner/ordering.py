@@ -351,7 +351,7 @@ def _improve(
 
 KICKS_PER_NODE = 5
 """Perturbations tried per node after the local search has converged (:func:`_kick_and_search`): at 5,000
-fittings 1.7-2.2 % above LKH-3 at its default strength over five seeds, in about 0.5 s (docs/planning.md)."""
+fittings 1.7-2.2 % above LKH-3 at its default strength over five seeds, in about 0.7 s (docs/planning.md)."""
 KICKS_MIN = 2500
 """Small layouts get at least this many kicks: a few milliseconds there."""
 
