@@ -10,7 +10,7 @@ Strategies:
 - ``nearest``: greedy edges on a KD-tree, then 2-opt, Or-opt and Or-3opt moves on
   candidate neighbour lists with don't-look bits, then an iterated local search
   (a fixed, seeded number of local double-bridge kicks, each kept only if the path
-  got shorter, or only a little longer) that takes the order from 6-8 % to about 1.2-2 % above
+  got shorter, or only a little longer) that takes the order from 6-8 % to 1.3-2.2 % above
   LKH-3's; the moves and kicks run compiled (:mod:`planner.tour_search`);
 - ``bottom_up``: thick height layers, each solved like ``nearest`` as a path that
   starts where the previous layer ended;
