@@ -67,7 +67,7 @@ def require_role(minimum: str) -> Callable[..., Principal]:
                 raise _refuse(status.HTTP_401_UNAUTHORIZED, "writes need an API token: Authorization: Bearer <token>")
             role = resolve_role(credentials.credentials, settings, getattr(request.app.state, "database", None))
             if role is None:
-                raise _refuse(status.HTTP_401_UNAUTHORIZED, "unknown or revoked API token")
+                raise _refuse(status.HTTP_401_UNAUTHORIZED, "unknown, revoked or expired API token")
             principal = Principal(role)
         if not principal.may(minimum):
             raise _refuse(

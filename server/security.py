@@ -98,7 +98,7 @@ def role_of_bootstrap_token(token: str, settings: Settings) -> str | None:
 
 
 def resolve_role(token: str, settings: Settings, database: Database | None) -> str | None:
-    """The role of ``token`` (bootstrap first, then stored), or None if it is unknown or revoked."""
+    """The role of ``token`` (bootstrap first, then stored), or None if it is unknown, revoked or expired."""
     role = role_of_bootstrap_token(token, settings)
     if role is None and database is not None:
         from db.tokens import role_of_stored_token
@@ -171,7 +171,7 @@ class AccessControlMiddleware:
             if needed is None:  # an open read with a stale token: serve it as anonymous
                 await self.app(scope, receive, send)
                 return
-            await refuse(send, 401, "unknown or revoked API token")
+            await refuse(send, 401, "unknown, revoked or expired API token")
             return
         if from_cookie and method.upper() not in SAFE_METHODS and not _same_origin(headers, scope.get("scheme", "http")):
             await refuse(send, 403, "a write authenticated by cookie must come from this site's own pages (Origin)")

@@ -123,4 +123,4 @@ def test_make_run_sets_up_an_empty_data_folder_by_itself(tmp_path: Path) -> None
     second = run_cli("run", "--no-serve", "--data-dir", str(data_dir))
     assert second.code == 0 and "0 fitting types and 0 sensor profiles seeded" in second.stderr
     current = run_cli("db", "--database-url", f"sqlite:///{data_dir / 'sniffpath.db'}", "current")
-    assert json.loads(current.stdout) == {"current": "r0005", "head": "r0005"}
+    assert json.loads(current.stdout) == {"current": "r0006", "head": "r0006"}

@@ -37,7 +37,7 @@ def test_the_models_and_the_migration_scripts_agree(migrated_url: str) -> None:
     finally:
         db.dispose()
     assert diff == []
-    assert current_revision(migrated_url) == head_revision() == "r0005"
+    assert current_revision(migrated_url) == head_revision() == "r0006"
 
 
 def test_data_inserted_at_the_first_revision_survives_the_upgrade_to_head(database_url: str) -> None:

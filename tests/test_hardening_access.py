@@ -16,7 +16,8 @@ from fastapi.routing import APIRoute
 from db.engine import Database, connect, sqlite_url
 from db.migrate import downgrade, upgrade
 from db.seed import seed
-from db.tokens import create_token, list_tokens, revoke_token, role_of_stored_token
+from db.tokens import create_token, list_tokens, revoke_token, role_of_stored_token, token_digest
+from planner.errors import InputError
 from server.security import DEFAULT_WRITE_ROLE, SAFE_METHODS, required_role
 from sniffpath.settings import ROLES, get_settings
 from tests.conftest import run_cli
@@ -156,6 +157,54 @@ def test_token_repository(database: Database) -> None:
     assert list_tokens(database, include_revoked=False) == []
 
 
+def test_an_expired_token_is_refused_and_listed_as_inactive(database: Database) -> None:
+    from datetime import timedelta
+
+    from sqlalchemy import update
+
+    from db.base import utc_now
+    from db.models import ApiTokenRow
+
+    record, secret = create_token(database, "planner", "contractor", lifetime=timedelta(days=30))
+    assert record.expires_at is not None and timedelta(days=29.9) < record.expires_at - record.created_at <= timedelta(days=30)
+    assert role_of_stored_token(database, secret) == "planner" and record.active
+    lasting, forever = create_token(database, "viewer", "wall screen")
+    assert lasting.expires_at is None
+    with database.writing() as session:  # thirty days later
+        session.execute(
+            update(ApiTokenRow).where(ApiTokenRow.id == record.id).values(expires_at=utc_now() - timedelta(seconds=1))
+        )
+    assert role_of_stored_token(database, secret) is None
+    assert role_of_stored_token(database, forever) == "viewer"
+    assert [t.name for t in list_tokens(database, include_revoked=False)] == ["wall screen"]
+    assert [t.active for t in list_tokens(database)] == [False, True]
+    for bad in (timedelta(0), timedelta(days=-1), timedelta(days=4000)):
+        with pytest.raises(InputError, match="lifetime: must be more than 0 and at most 3650 days"):
+            create_token(database, "viewer", "x", lifetime=bad)
+
+
+def test_token_expiry_over_the_api(api: Any, seeded_database: Database) -> None:
+    from sqlalchemy import update
+
+    from db.base import utc_now
+    from db.models import ApiTokenRow
+
+    created = api.post("/api/tokens", json={"role": "editor", "name": "audit", "expires_in_days": 1}, headers=AUTH["admin"])
+    assert created.status_code == 201, created.text
+    assert created.json()["expires_at"] is not None and created.json()["active"] is True
+    mine = {"Authorization": f"Bearer {created.json()['token']}"}
+    body = {"name": "Expiry profile", "t90_s": 1, "delay_s": 1, "aspirated_flow_sccm": 60, "threshold_ppm": 50}
+    assert api.post("/api/sensor-profiles", json=body, headers=mine).status_code == 201
+    with seeded_database.writing() as session:
+        session.execute(update(ApiTokenRow).where(ApiTokenRow.id == created.json()["id"]).values(expires_at=utc_now()))
+    late = api.post("/api/sensor-profiles", json={**body, "name": "too late"}, headers=mine)
+    assert late.status_code == 401 and "expired" in late.json()["detail"][0]["message"]
+    assert [t["active"] for t in api.get("/api/tokens", headers=AUTH["admin"]).json()] == [False]
+    for days in (0, -2, 4000):
+        bad = api.post("/api/tokens", json={"role": "viewer", "expires_in_days": days}, headers=AUTH["admin"])
+        assert bad.status_code == 422 and bad.json()["detail"][0]["path"] == "expires_in_days", bad.text
+
+
 def test_token_cli(tmp_path: Path) -> None:
     url = sqlite_url(tmp_path / "cli.db")
     assert run_cli("token", "--database-url", url, "list").code == 2  # no schema yet: says so
@@ -176,6 +225,12 @@ def test_token_cli(tmp_path: Path) -> None:
     missing = run_cli("token", "--database-url", url, "revoke", "42")
     assert missing.code == 2 and "no API token with id 42" in missing.stderr
     assert run_cli("token", "--database-url", url, "create", "--role", "root").code == 2
+    dated = run_cli("token", "--database-url", url, "create", "--role", "viewer", "--expires-in-days", "7")
+    assert dated.code == 0 and "valid until" in dated.stderr, dated.stderr
+    (listed_dated,) = [t for t in json.loads(run_cli("token", "--database-url", url, "list", "--active").stdout)]
+    assert listed_dated["expires_at"] is not None and listed_dated["active"] is True
+    never = run_cli("token", "--database-url", url, "create", "--role", "viewer", "--expires-in-days", "0")
+    assert never.code == 2 and "--expires-in-days must be more than 0" in never.stderr
 
 
 def test_r0003_keeps_existing_rows_both_ways(database_url: str) -> None:
@@ -190,6 +245,7 @@ def test_r0003_keeps_existing_rows_both_ways(database_url: str) -> None:
         assert {t: rows for t, rows in after.items() if t != "alembic_version"} == {
             t: rows for t, rows in before.items() if t != "alembic_version"
         }
+        upgrade(database_url)  # a token stored by today's code goes down through every revision to r0002
         create_token(db, "viewer", "kept")
         downgrade(database_url, "r0002")
         down = dump_database(db)
@@ -197,5 +253,29 @@ def test_r0003_keeps_existing_rows_both_ways(database_url: str) -> None:
         assert {t: r for t, r in down.items() if t != "alembic_version"} == {
             t: r for t, r in before.items() if t != "alembic_version"
         }
+    finally:
+        db.dispose()
+
+
+def test_r0006_tokens_stored_before_it_last_until_revoked_and_survive_both_ways(database_url: str) -> None:
+    from sqlalchemy import text
+
+    from db.base import utc_now
+
+    upgrade(database_url, "r0005")
+    db = connect(database_url)
+    try:
+        with db.engine.begin() as conn:  # as r0005 stored it: no expires_at column yet
+            conn.execute(
+                text("INSERT INTO api_tokens (name, role, token_sha256, created_at) VALUES ('old', 'editor', :d, :t)"),
+                {"d": token_digest("sp_" + "a" * 43), "t": utc_now()},
+            )
+        upgrade(database_url, "r0006")
+        (old,) = list_tokens(db)
+        assert old.expires_at is None and old.active
+        assert role_of_stored_token(db, "sp_" + "a" * 43) == "editor"
+        downgrade(database_url, "r0005")
+        with db.engine.connect() as conn:
+            assert conn.execute(text("SELECT name, role FROM api_tokens")).all() == [("old", "editor")]
     finally:
         db.dispose()

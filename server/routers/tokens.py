@@ -6,7 +6,7 @@ the response once and never again (the database keeps only its SHA-256).
 
 from __future__ import annotations
 
-from datetime import datetime
+from datetime import datetime, timedelta
 from typing import Literal, get_args
 
 from fastapi import APIRouter, status
@@ -28,6 +28,12 @@ class TokenCreate(StrictBody):
 
     role: RoleName = Field(description="One of " + ", ".join(ROLES) + ".")
     name: str = Field(default="", max_length=200, pattern=NAME_PATTERN + "|^$", description="Whose it is (free text).")
+    expires_in_days: float | None = Field(
+        default=None,
+        gt=0,
+        le=repo.MAX_LIFETIME.days,
+        description="Refuse the token after this many days; omitted or null: it lasts until revoked.",
+    )
 
 
 class TokenPublic(StrictBody):
@@ -38,6 +44,8 @@ class TokenPublic(StrictBody):
     role: str
     created_at: datetime
     revoked_at: datetime | None
+    expires_at: datetime | None
+    active: bool
 
 
 class TokenCreated(TokenPublic):
@@ -47,19 +55,28 @@ class TokenCreated(TokenPublic):
 
 
 def _public(t: repo.StoredToken) -> TokenPublic:
-    return TokenPublic(id=t.id, name=t.name, role=t.role, created_at=t.created_at, revoked_at=t.revoked_at)
+    return TokenPublic(
+        id=t.id,
+        name=t.name,
+        role=t.role,
+        created_at=t.created_at,
+        revoked_at=t.revoked_at,
+        expires_at=t.expires_at,
+        active=t.active,
+    )
 
 
 @router.get("")
 def list_tokens(db: DatabaseDep, _: AdminDep) -> list[TokenPublic]:
-    """Every stored token, revoked ones included (``revoked_at`` set)."""
+    """Every stored token, revoked and expired ones included (``active`` false)."""
     return [_public(t) for t in repo.list_tokens(db)]
 
 
 @router.post("", status_code=status.HTTP_201_CREATED)
 def create_token(body: TokenCreate, db: DatabaseDep, _: AdminDep) -> TokenCreated:
     """Create a token with a role; the response holds its secret once."""
-    record, secret = repo.create_token(db, body.role, body.name)
+    lifetime = None if body.expires_in_days is None else timedelta(days=body.expires_in_days)
+    record, secret = repo.create_token(db, body.role, body.name, lifetime)
     return TokenCreated(**_public(record).model_dump(), token=secret)
 
 

@@ -30,10 +30,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     create = tsub.add_parser("create", help="create a token and print its secret (once)")
     create.add_argument("--role", required=True, choices=ROLES, help="what the token may do")
     create.add_argument("--name", default="", help="whose token it is (free text)")
+    create.add_argument(
+        "--expires-in-days", type=float, metavar="DAYS", help="refuse the token after this many days (default: until revoked)"
+    )
     create.set_defaults(func=run_create)
 
     lst = tsub.add_parser("list", help="list the stored tokens (JSON, no secrets)")
-    lst.add_argument("--active", action="store_true", help="leave out revoked tokens")
+    lst.add_argument("--active", action="store_true", help="leave out revoked and expired tokens")
     lst.set_defaults(func=run_list)
 
     revoke = tsub.add_parser("revoke", help="revoke a token by its id")
@@ -54,18 +57,29 @@ def _public(t: StoredToken) -> dict[str, object]:
         "role": t.role,
         "created_at": t.created_at.isoformat(),
         "revoked_at": t.revoked_at.isoformat() if t.revoked_at else None,
+        "expires_at": t.expires_at.isoformat() if t.expires_at else None,
+        "active": t.active,
     }
 
 
 def run_create(args: argparse.Namespace) -> int:
-    from db.tokens import create_token
+    from datetime import timedelta
 
+    from db.tokens import MAX_LIFETIME, create_token
+    from sniffpath.cli import CliError
+
+    days = args.expires_in_days
+    if days is not None and not 0 < days <= MAX_LIFETIME.days:
+        raise CliError(f"--expires-in-days must be more than 0 and at most {MAX_LIFETIME.days}, got {days:g}")
     db = _open(args)
     try:
-        record, secret = create_token(db, args.role, args.name)
+        record, secret = create_token(db, args.role, args.name, None if days is None else timedelta(days=days))
     finally:
         db.dispose()
-    progress(f"token {record.id} ({record.role}{', ' + record.name if record.name else ''}) created; it is shown only now:")
+    until = f", valid until {record.expires_at.isoformat(timespec='seconds')}" if record.expires_at else ""
+    progress(
+        f"token {record.id} ({record.role}{', ' + record.name if record.name else ''}{until}) created; it is shown only now:"
+    )
     print(secret)
     return 0
 
