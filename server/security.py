@@ -152,6 +152,9 @@ class AccessControlMiddleware:
         self.database = database
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "websocket":
+            await self._websocket(scope, receive, send)
+            return
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
@@ -182,4 +185,25 @@ class AccessControlMiddleware:
             return
         state: dict[str, Any] = scope.setdefault("state", {})
         state["principal"] = principal
+        await self.app(scope, receive, send)
+
+    async def _websocket(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """A websocket is a read: with ``SNIFFPATH_READ_ACCESS=token`` the API's streams need a viewer token (the
+        ``Authorization`` header, or the page's cookie from this site's own pages only: a browser sends the cookie
+        on a handshake from any site). Refused before the handshake completes (HTTP 403).
+
+        The viewer's relay (``/viewer``) stays open like its pages: viser's client cannot send a header, and the
+        pages keep the token in local storage, not in the cookie (docs/hardening.md, known gaps)."""
+        if self.settings.read_access != "token" or not _under(scope["path"], "/api"):
+            await self.app(scope, receive, send)
+            return
+        headers = _headers(scope)
+        token, from_cookie = credentials_from(headers)
+        role = None if token is None else await to_thread.run_sync(resolve_role, token, self.settings, self.database)
+        if role is None or (from_cookie and not _same_origin(headers, "https" if scope.get("scheme") == "wss" else "http")):
+            if (await receive())["type"] == "websocket.connect":
+                await send({"type": "websocket.close", "code": 1008, "reason": "this stream needs a viewer token or above"})
+            return
+        state: dict[str, Any] = scope.setdefault("state", {})
+        state["principal"] = Principal(role)
         await self.app(scope, receive, send)

@@ -279,3 +279,39 @@ def test_r0006_tokens_stored_before_it_last_until_revoked_and_survive_both_ways(
             assert conn.execute(text("SELECT name, role FROM api_tokens")).all() == [("old", "editor")]
     finally:
         db.dispose()
+
+
+def test_websockets_need_a_token_where_reads_do(make_api_client: Callable[..., Any]) -> None:
+    """With SNIFFPATH_READ_ACCESS=token the live-reading stream is a read like any other: refused at the
+    handshake without a token, or with the page cookie from another site."""
+    from starlette.websockets import WebSocketDisconnect
+
+    api = make_api_client(api_tokens=ALL_TOKENS, read_access="token")
+    with pytest.raises(WebSocketDisconnect) as refused, api.websocket_connect("/api/simulate/stream"):
+        pass
+    assert refused.value.code == 1008
+    with (
+        pytest.raises(WebSocketDisconnect),
+        api.websocket_connect("/api/simulate/stream", headers={"Authorization": "Bearer sp_wrong"}),
+    ):
+        pass
+
+    def answers(**kwargs: Any) -> None:
+        with api.websocket_connect("/api/simulate/stream", **kwargs) as ws:
+            ws.send_json({"sensor": "nope"})
+            assert ws.receive_json()["detail"][0]["path"] == "sensor"
+
+    answers(headers=AUTH["viewer"])
+    api.cookies.set("sniffpath_token", TOKENS["viewer"])
+    try:
+        answers(headers={"Origin": "http://testserver"})  # the site's own page
+        with (
+            pytest.raises(WebSocketDisconnect),
+            api.websocket_connect("/api/simulate/stream", headers={"Origin": "https://evil.example"}),
+        ):
+            pass
+    finally:
+        api.cookies.clear()
+    with make_api_client(api_tokens=ALL_TOKENS).websocket_connect("/api/simulate/stream") as ws:  # open reads: no token
+        ws.send_json({"sensor": "nope"})
+        assert ws.receive_json()["detail"][0]["path"] == "sensor"
