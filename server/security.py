@@ -188,13 +188,11 @@ class AccessControlMiddleware:
         await self.app(scope, receive, send)
 
     async def _websocket(self, scope: Scope, receive: Receive, send: Send) -> None:
-        """A websocket is a read: with ``SNIFFPATH_READ_ACCESS=token`` the API's streams need a viewer token (the
-        ``Authorization`` header, or the page's cookie from this site's own pages only: a browser sends the cookie
-        on a handshake from any site). Refused before the handshake completes (HTTP 403).
-
-        The viewer's relay (``/viewer``) stays open like its pages: viser's client cannot send a header, and the
-        pages keep the token in local storage, not in the cookie (docs/hardening.md, known gaps)."""
-        if self.settings.read_access != "token" or not _under(scope["path"], "/api"):
+        """A websocket is a read: with ``SNIFFPATH_READ_ACCESS=token`` the API's streams and the viewer's relay need
+        a viewer token (the ``Authorization`` header, or the page's cookie from this site's own pages only: a
+        browser sends the cookie on a handshake from any site). Refused before the handshake completes (HTTP 403).
+        The pages, the viewer's included, mirror their token into that cookie (``web/static/common.js``)."""
+        if self.settings.read_access != "token" or not (_under(scope["path"], "/api") or _under(scope["path"], "/viewer")):
             await self.app(scope, receive, send)
             return
         headers = _headers(scope)

@@ -282,14 +282,16 @@ def test_r0006_tokens_stored_before_it_last_until_revoked_and_survive_both_ways(
 
 
 def test_websockets_need_a_token_where_reads_do(make_api_client: Callable[..., Any]) -> None:
-    """With SNIFFPATH_READ_ACCESS=token the live-reading stream is a read like any other: refused at the
-    handshake without a token, or with the page cookie from another site."""
+    """With SNIFFPATH_READ_ACCESS=token the live-reading stream and the viewer's relay are reads like any other:
+    refused at the handshake without a token, or with the page cookie from another site (the viewer's opening
+    with a token is in tests/test_web_browser.py)."""
     from starlette.websockets import WebSocketDisconnect
 
     api = make_api_client(api_tokens=ALL_TOKENS, read_access="token")
-    with pytest.raises(WebSocketDisconnect) as refused, api.websocket_connect("/api/simulate/stream"):
-        pass
-    assert refused.value.code == 1008
+    for path in ("/api/simulate/stream", "/viewer", "/viewer/plans/1"):
+        with pytest.raises(WebSocketDisconnect) as refused, api.websocket_connect(path):
+            pass
+        assert refused.value.code == 1008, path
     with (
         pytest.raises(WebSocketDisconnect),
         api.websocket_connect("/api/simulate/stream", headers={"Authorization": "Bearer sp_wrong"}),

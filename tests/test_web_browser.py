@@ -322,3 +322,37 @@ def test_a_large_generated_plant_loads_and_steps(served: tuple[str, Any], page: 
     assert _probe_at(session, poses[far - 1]["position"])
     hide_webgl_toast(page)
     shot(page, "viewer-large", full_page=False)
+
+
+def test_with_token_reads_the_viewer_opens_only_with_a_token(tmp_path_factory: pytest.TempPathFactory, browser: Any) -> None:
+    """SNIFFPATH_READ_ACCESS=token: the viewer's websocket needs the token too. viser's client cannot send a header;
+    the page mirrors the address's #token= into the site's cookie, which the handshake carries."""
+    from server.app import create_app
+    from server.background import BackgroundServer
+    from sniffpath.settings import get_settings
+
+    url = sqlite_url(tmp_path_factory.mktemp("token-reads") / "sniffpath.db")
+    upgrade(url)
+    db = connect(url)
+    seed(db)
+    db.dispose()
+    settings = get_settings(database_url=url, api_tokens=f"{TOKEN}:editor", read_access="token")
+    with BackgroundServer(create_app(settings), "/api/health") as running:
+        base = running.base_url
+        layout_id = api(base, "POST", "/api/layouts", json.loads((EXAMPLES / "paper-bend.json").read_text()))["id"]
+        plan = api(base, "POST", "/api/plans", {"layout_id": layout_id, "repair": False})
+        n = len(plan["plan"]["poses"])
+        for with_token in (False, True):
+            context = browser.new_context(viewport={"width": 1200, "height": 900})
+            try:
+                pg = context.new_page()
+                pg.goto(f"{base}/viewer/plans/{plan['id']}/" + (f"#token={TOKEN}" if with_token else ""))
+                pose_1 = pg.get_by_text(f"Pose 1 of {n}")
+                if with_token:
+                    pose_1.wait_for(timeout=60_000)
+                    assert "token=" not in pg.url  # the secret leaves the address bar
+                else:
+                    pg.wait_for_timeout(8_000)  # viser keeps retrying; the handshake is refused every time
+                    assert pose_1.count() == 0
+            finally:
+                context.close()

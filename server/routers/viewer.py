@@ -64,10 +64,16 @@ def _page_of(plan: int | None) -> str:
 _page_cache: dict[str, str] = {}
 
 
+TOKEN_SCRIPT = '<script src="/static/common.js"></script>'
+"""Put into viser's page ahead of its own scripts: it keeps a ``#token=`` of the address and mirrors the
+token into the cookie that the viewer's websocket handshake carries (its client cannot send a header)."""
+
+
 async def _page(request: Request) -> Response:
     await run_in_threadpool(hub_of, request.app)
     if "page" not in _page_cache:
-        _page_cache["page"] = VISER_INDEX.read_text(encoding="utf-8")
+        page = VISER_INDEX.read_text(encoding="utf-8")
+        _page_cache["page"] = page.replace("<head>", "<head>" + TOKEN_SCRIPT, 1) if "<head>" in page else TOKEN_SCRIPT + page
     return HTMLResponse(_page_cache["page"])
 
 

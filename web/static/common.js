@@ -1,20 +1,32 @@
 // Shared helpers of the SniffPath pages: the API token, fetch with the error shape, error rendering.
 "use strict";
 
+// The token is kept in local storage and mirrored in the sniffpath_token cookie (this site only): the
+// viewer's websocket cannot send a header, and the handshake carries the cookie.
+function rememberToken(token) {
+  if (token) {
+    localStorage.setItem("sniffpath.token", token);
+    document.cookie = "sniffpath_token=" + encodeURIComponent(token) + "; path=/; SameSite=Strict";
+  } else {
+    localStorage.removeItem("sniffpath.token");
+    document.cookie = "sniffpath_token=; path=/; SameSite=Strict; max-age=0";
+  }
+}
+
 (function keepTokenFromAddress() {
   // `sniffpath serve` prints http://host:port/#token=...; the fragment never reaches the server.
   const m = location.hash.match(/token=([^&]+)/);
   if (m) {
-    localStorage.setItem("sniffpath.token", decodeURIComponent(m[1]));
     history.replaceState(null, "", location.pathname + location.search);
   }
+  rememberToken(m ? decodeURIComponent(m[1]) : localStorage.getItem("sniffpath.token") || "");
 })();
 
 function apiToken() { return localStorage.getItem("sniffpath.token") || ""; }
 
 function setupTokenField(input) {
   input.value = apiToken();
-  input.addEventListener("change", () => localStorage.setItem("sniffpath.token", input.value.trim()));
+  input.addEventListener("change", () => rememberToken(input.value.trim()));
 }
 
 class ApiError extends Error {
