@@ -23,7 +23,7 @@ COPY server ./server
 COPY web ./web
 COPY examples ./examples
 COPY docker/start.sh ./docker/start.sh
-# The order's search is a C extension (planner/_tour_search.c): the compiler is there for the build only.
+# The planner has two C extensions (planner/_tour_search.c, planner/_clearance.c): the compiler is there for the build only.
 RUN apt-get update \
  && apt-get install -y --no-install-recommends gcc libc6-dev \
  && pip install . \
