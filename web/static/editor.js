@@ -110,8 +110,10 @@ async function save() {
       stored = await api("POST", "/api/fitting-types", data);
     }
     current = stored;
+    // Said once the form shows the stored version again (refreshList re-opens it): an edit made before
+    // that would be overwritten by the re-opened form.
+    await refreshList(stored.id).catch((err) => showProblems($("errors"), err));
     $("status").textContent = `Saved “${stored.name}” (version ${stored.version}).`;
-    await refreshList(stored.id);
   } catch (err) { $("status").textContent = "Not saved:"; showProblems($("errors"), err); }
 }
 
