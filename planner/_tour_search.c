@@ -315,9 +315,10 @@ typedef struct {
     int *seen;
 } Or3Scratch;
 
-/* The moves from the nodes seeds until none helps or the deadline passes; 1 and the range changed if any. */
-static int local_search(Tour *t, const int *seeds, int n_seeds, double deadline, int or3, Or3Scratch *s, int *t_lo, int *t_hi) {
-    int n = t->n, head = 0, size = 0, touched = 0;
+/* The moves from the nodes seeds until none helps or the deadline passes; 1 if any move was made (the positions
+ * changed are in the tour's dirty range). */
+static int local_search(Tour *t, const int *seeds, int n_seeds, double deadline, int or3, Or3Scratch *s) {
+    int n = t->n, head = 0, size = 0, moved = 0;
     for (int m = 0; m < n_seeds; m++) {
         int node = seeds[m];
         if (!t->queued[node]) {
@@ -345,12 +346,7 @@ static int local_search(Tour *t, const int *seeds, int n_seeds, double deadline,
                       (or3 && (segment_insertion(t, p, s->starts, s->ends, s->seen, &lo, &hi) ||
                                segment_insertion(t, p + 1, s->starts, s->ends, s->seen, &lo, &hi)));
         if (!changed) continue;
-        if (!touched) {
-            *t_lo = lo, *t_hi = hi, touched = 1;
-        } else {
-            if (lo < *t_lo) *t_lo = lo;
-            if (hi > *t_hi) *t_hi = hi;
-        }
+        moved = 1;
         int around[5] = {lo - 1, lo, hi, hi + 1, p};
         for (int m = 0; m < 5; m++) {
             int q = around[m];
@@ -364,7 +360,7 @@ static int local_search(Tour *t, const int *seeds, int n_seeds, double deadline,
             t->queue[(head + size++) % n] = node;
         }
     }
-    return touched;
+    return moved;
 }
 
 static inline uint64_t splitmix64(uint64_t *state) {
@@ -424,10 +420,9 @@ static long kick_search(Tour *t, long kicks, uint64_t seed, double tolerance_m, 
         t->change_m = added - removed;
         t->dirty_lo = n, t->dirty_hi = -1;
         move_block(t, p2 + 1, p3 - p2, p1, 0);
-        int lo, hi;
         /* Without Or-3opt, the costliest move: more kicks in the same time, for about the same gain. */
-        local_search(t, seeds, n_seeds, deadline, 0, s, &lo, &hi);
-        lo = t->dirty_lo, hi = t->dirty_hi;
+        local_search(t, seeds, n_seeds, deadline, 0, s);
+        int lo = t->dirty_lo, hi = t->dirty_hi;
         if (t->change_m < tolerance_m) {
             kept++;
             cur += t->change_m;
@@ -578,10 +573,10 @@ static PyObject *py_local_search(PyObject *self, PyObject *args) {
         if (!ok) {
             PyErr_SetString(PyExc_ValueError, "seeds must be int32 node indices");
         } else {
-            int lo = 0, hi = -1, moved;
+            int moved;
             double deadline = now_s() + budget_s;
             Py_BEGIN_ALLOW_THREADS;
-            moved = local_search(&t, seed_nodes, n_seeds, deadline, or3, &s, &lo, &hi);
+            moved = local_search(&t, seed_nodes, n_seeds, deadline, or3, &s);
             Py_END_ALLOW_THREADS;
             result = Py_BuildValue("(Od)", moved ? Py_True : Py_False, t.change_m);
         }

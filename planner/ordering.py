@@ -326,6 +326,16 @@ def _neighbour_lists(tour: _Tour, neighbours: int = 10) -> tuple[list[list[int]]
     return near, np.atleast_1d(sidx).tolist()
 
 
+def _search_candidates(tour: _Tour, lists: tuple[list[list[int]], list[int]]) -> tour_search.Candidates:
+    """The neighbour lists plus the long-range candidates of the tour as it is now, for the compiled search.
+
+    Each call adds its own long-range candidates (the lists' entries are replaced, not extended in place).
+    """
+    near, start_near = list(lists[0]), list(lists[1])
+    _add_long_range_neighbours(tour, near, start_near)
+    return tour_search.Candidates.from_lists(near, start_near)
+
+
 def _improve(
     tour: _Tour, neighbours: int = 10, time_budget_s: float = 5.0, lists: tuple[list[list[int]], list[int]] | None = None
 ) -> bool:
@@ -336,12 +346,8 @@ def _improve(
     n = tour.n
     if n < 2:
         return False
-    base_near, base_start_near = lists or _neighbour_lists(tour, neighbours)
-    # Each round adds its own long-range candidates (the entries are replaced, not extended in place).
-    near, start_near = list(base_near), list(base_start_near)
-    _add_long_range_neighbours(tour, near, start_near)
+    candidates = _search_candidates(tour, lists or _neighbour_lists(tour, neighbours))
     order, rev = tour.arrays()
-    candidates = tour_search.Candidates.from_lists(near, start_near)
     moved, _ = tour_search.local_search(
         tour.pts_m, tour.start_m, order, rev, candidates, np.arange(n, dtype=np.int32), time_budget_s
     )
@@ -384,8 +390,7 @@ def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kick
     n = tour.n
     if n < 8:
         return 0
-    near, start_near = list(lists[0]), list(lists[1])
-    _add_long_range_neighbours(tour, near, start_near)
+    candidates = _search_candidates(tour, lists)
     tolerance_m = ACCEPT_WORSE_SHARE * statistics.median(tour.edge(i) for i in range(n))
     order, rev = tour.arrays()
     _, kept = tour_search.kick_search(
@@ -393,7 +398,7 @@ def _kick_and_search(tour: _Tour, lists: tuple[list[list[int]], list[int]], kick
         tour.start_m,
         order,
         rev,
-        tour_search.Candidates.from_lists(near, start_near),
+        candidates,
         kicks,
         seed,
         tolerance_m,
